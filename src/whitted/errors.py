@@ -1,0 +1,24 @@
+"""Errors in the user's input: one home for the clear one-line message.
+
+Every loader and command raises :class:`InputError` for a mistake in a file or
+an option; the command line prints ``whitted: FILE:LINE: message`` and exits
+with status 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+
+class InputError(Exception):
+    """A mistake in a scene file, an image or an option, with where it is."""
+
+    def __init__(self, message: str, file: str | None = None, line: int | None = None):
+        super().__init__(message)
+        self.message = message
+        self.file = file
+        self.line = line
+
+    def __str__(self) -> str:
+        where = ""
+        if self.file:
+            where = f"{self.file}:{self.line}: " if self.line else f"{self.file}: "
+        return f"{where}{self.message}"

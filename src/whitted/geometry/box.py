@@ -1,0 +1,68 @@
+"""Ray/box intersection (lecture: "Ray / Box Intersections": the slab method).
+
+An axis-aligned box is the overlap of three slabs, ``lo_x <= x <= hi_x`` and
+so on.  The ray enters each slab at one t and leaves it at another; it is
+inside the box between the *largest* of the entry t's and the *smallest* of
+the exit t's, and misses when that interval is empty.  A ray starting inside
+the box gets the exit t.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from whitted.geometry.base import PrimitiveGroup
+
+
+def slab_interval(origins: np.ndarray, directions: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """(t_enter, t_exit) of (M, 3) rays through boxes (M, 3) lo/hi; empty when t_enter > t_exit."""
+    # Lecture: the intersection with the plane x = x_l is t = (x_l - x_e) / i, and so on.
+    parallel = directions == 0.0
+    safe = np.where(parallel, 1.0, directions)
+    with np.errstate(over="ignore"):  # a tiny component gives t = +-inf: intended
+        t_lo = (lo - origins) / safe
+        t_hi = (hi - origins) / safe
+    t_in = np.minimum(t_lo, t_hi)  # the "first intersection" with each pair of planes
+    t_out = np.maximum(t_lo, t_hi)  # the "second intersection"
+    # A ray parallel to a slab is inside it for all t, or for none.
+    within = (lo <= origins) & (origins <= hi)
+    t_in = np.where(parallel, np.where(within, -np.inf, np.inf), t_in)
+    t_out = np.where(parallel, np.where(within, np.inf, -np.inf), t_out)
+    # Lecture: largest of the first intersections vs smallest of the second ones.
+    return t_in.max(axis=1), t_out.min(axis=1)
+
+
+def hit_distance_box(
+    origins: np.ndarray, directions: np.ndarray, lo: np.ndarray, hi: np.ndarray, t_min: float = 0.0
+) -> np.ndarray:
+    """Smallest t > t_min where (M, 3) rays meet the surfaces of boxes lo/hi (M, 3), else inf."""
+    t_enter, t_exit = slab_interval(origins, directions, lo, hi)
+    hit = t_enter <= t_exit
+    # Lecture: "we still need to ensure that the t value is in the legal range".
+    t = np.where(t_enter > t_min, t_enter, t_exit)
+    return np.where(hit & (t > t_min), t, np.inf)
+
+
+class BoxGroup(PrimitiveGroup):
+    """Axis-aligned boxes between corners lo (P, 3) and hi (P, 3), lo <= hi."""
+
+    kind = "box"
+
+    def __init__(self, lo, hi, object_index):
+        self.lo = np.asarray(lo, dtype=np.float64).reshape(-1, 3)
+        self.hi = np.asarray(hi, dtype=np.float64).reshape(-1, 3)
+        self.object_index = np.asarray(object_index, dtype=np.int64).reshape(-1)
+
+    def hit_distance(self, origins, directions, prims, t_min=0.0):
+        return hit_distance_box(origins, directions, self.lo[prims], self.hi[prims], t_min)
+
+    def normals(self, points, prims):
+        # Face normal: the face nearest the point, pointing out of the box.
+        gaps = np.concatenate([np.abs(points - self.lo[prims]), np.abs(self.hi[prims] - points)], axis=1)
+        face = np.argmin(gaps, axis=1)  # 0-2: lo faces (-x, -y, -z), 3-5: hi faces (+x, +y, +z)
+        n = np.zeros_like(points)
+        n[np.arange(len(points)), face % 3] = np.where(face < 3, -1.0, 1.0)
+        return n, n
+
+    def bounds(self):
+        return self.lo.copy(), self.hi.copy()

@@ -1,0 +1,106 @@
+"""Ray/cone intersection (lecture: "Intersections w/ Other Objects": quadrics, here the open cone of NFF ``c``).
+
+The surface runs from a circle of radius r0 around the base point B to one of
+radius r1 around the apex point A, with no end caps; r0 = r1 is a cylinder.
+With the unit axis ``a = (A - B) / h`` and ``w = p - B``, a point p is on it
+when its distance from the axis equals the radius at its height s = w . a::
+
+    |w|^2 - (w . a)^2 = (r0 + k s)^2,   k = (r1 - r0) / h,   0 <= s <= h
+
+Substituting the ray ``p = o + t dir`` gives a quadratic in t, like the
+sphere's.  *Both* roots are checked against the height range 0 <= s <= h, so
+a ray can pass the open end and hit the inside of the tube.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from whitted.geometry.base import PrimitiveGroup
+from whitted.vector import dot, norm, normalize
+
+
+def solve_quadratic(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Real roots (t_small, t_large) of a t^2 + b t + c = 0, inf where there are none.
+
+    The cone's ``a`` is 0 for rays parallel to its side, so this uses the
+    form q = -(b + sign(b) sqrt(disc)) / 2, roots q / a and c / q, which keeps
+    full precision as a -> 0 (then q / a runs off to infinity and c / q tends
+    to the one root -c / b of the linear equation).
+    """
+    disc = b * b - 4.0 * a * c
+    real = disc >= 0.0
+    q = -0.5 * (b + np.copysign(np.sqrt(np.where(real, disc, 0.0)), b))
+    with np.errstate(over="ignore"):  # a root beyond 1e308 is as good as none
+        r1 = q / np.where(a != 0.0, a, 1.0)
+        r2 = c / np.where(q != 0.0, q, 1.0)
+    r1 = np.where(real & (a != 0.0) & np.isfinite(r1), r1, np.inf)
+    r2 = np.where(real & (q != 0.0) & np.isfinite(r2), r2, np.inf)
+    return np.minimum(r1, r2), np.maximum(r1, r2)
+
+
+def hit_distance_cone(
+    origins: np.ndarray,
+    directions: np.ndarray,
+    bases: np.ndarray,
+    axes: np.ndarray,
+    heights: np.ndarray,
+    base_radii: np.ndarray,
+    slopes: np.ndarray,
+    t_min: float = 0.0,
+) -> np.ndarray:
+    """Smallest t > t_min on open cones (unit axes (M, 3), heights, base radii, slopes k), else inf."""
+    # Quadric: substitute w = (o - B) + t dir into |w|^2 - (w . a)^2 - (r0 + k w . a)^2 = 0.
+    oc = origins - bases
+    d_a = dot(directions, axes)  # dir . a
+    o_a = dot(oc, axes)  # height of the origin
+    r_o = base_radii + slopes * o_a  # the surface's radius at the origin's height
+    qa = dot(directions, directions) - (1.0 + slopes * slopes) * d_a * d_a
+    qb = 2.0 * (dot(oc, directions) - o_a * d_a - slopes * d_a * r_o)
+    qc = dot(oc, oc) - o_a * o_a - r_o * r_o
+    t_small, t_large = solve_quadratic(qa, qb, qc)
+    # Open ends: a root counts only if its height lies within 0 <= s <= h.
+    best = np.full(len(origins), np.inf)
+    for t in (t_large, t_small):  # the smaller valid root wins
+        s = o_a + np.where(np.isfinite(t), t, 0.0) * d_a  # the root's height on the axis
+        ok = np.isfinite(t) & (t > t_min) & (s >= 0.0) & (s <= heights)
+        best = np.where(ok, t, best)
+    return best
+
+
+class ConeGroup(PrimitiveGroup):
+    """Open cones/cylinders from base (P, 3), radius r0 (P,), to apex (P, 3), radius r1 (P,); h > 0."""
+
+    kind = "cone"
+
+    def __init__(self, bases, base_radii, apexes, apex_radii, object_index):
+        self.bases = np.asarray(bases, dtype=np.float64).reshape(-1, 3)
+        self.apexes = np.asarray(apexes, dtype=np.float64).reshape(-1, 3)
+        self.base_radii = np.asarray(base_radii, dtype=np.float64).reshape(-1)
+        self.apex_radii = np.asarray(apex_radii, dtype=np.float64).reshape(-1)
+        self.object_index = np.asarray(object_index, dtype=np.int64).reshape(-1)
+        axis = self.apexes - self.bases
+        self.heights = norm(axis)
+        self.axes = axis / self.heights[:, None]
+        self.slopes = (self.apex_radii - self.base_radii) / self.heights
+
+    def hit_distance(self, origins, directions, prims, t_min=0.0):
+        return hit_distance_cone(
+            origins, directions, self.bases[prims], self.axes[prims], self.heights[prims],
+            self.base_radii[prims], self.slopes[prims], t_min,
+        )  # fmt: skip
+
+    def normals(self, points, prims):
+        # Outward normal: gradient of (distance from axis) - (r0 + k s), i.e. radial - k * axis.
+        axis, slope = self.axes[prims], self.slopes[prims]
+        w = points - self.bases[prims]
+        radial = normalize(w - dot(w, axis)[:, None] * axis)  # zero only at a sharp apex
+        n = normalize(radial - slope[:, None] * axis)
+        return n, n
+
+    def bounds(self):
+        # Each end circle spans r sqrt(1 - a_i^2) about its centre along axis i.
+        spread = np.sqrt(np.clip(1.0 - self.axes * self.axes, 0.0, None))
+        ends_lo = [self.bases - self.base_radii[:, None] * spread, self.apexes - self.apex_radii[:, None] * spread]
+        ends_hi = [self.bases + self.base_radii[:, None] * spread, self.apexes + self.apex_radii[:, None] * spread]
+        return np.minimum(*ends_lo), np.maximum(*ends_hi)

@@ -1,0 +1,41 @@
+"""Loading a scene file of any supported format.
+
+Part of the scene layer: the command line, the tests and the walkthroughs
+call :func:`load_scene` with a path; it picks the loader from the file's
+extension, and every loader returns the same scene model
+(:mod:`whitted.scene.model`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from whitted.errors import InputError
+from whitted.scene.model import Scene
+from whitted.scene.nff import load_nff
+from whitted.scene.toml_format import load_toml
+
+# Extension (lower case) -> loader.  Every loader takes a path and returns a
+# Scene, raising InputError for any mistake in the file.
+LOADERS = {
+    ".toml": load_toml,  # the project's own format
+    ".nff": load_nff,  # Haines' Neutral File Format (the SPD scenes)
+    # ".xml": Mitsuba 3 scene files go here (a separate issue).
+}
+
+
+def load_scene(path) -> Scene:
+    """Read the scene file at ``path``, choosing the format by its extension."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError("no such file", str(path))
+    if path.is_dir():
+        raise InputError("is a directory, not a scene file", str(path))
+    loader = LOADERS.get(path.suffix.lower())
+    if loader is None:
+        supported = ", ".join(sorted(LOADERS))
+        what = f"'{path.suffix}'" if path.suffix else "a file without an extension"
+        raise InputError(
+            f"unsupported scene format {what}; supported formats: {supported}", str(path)
+        )
+    return loader(path)

@@ -1,0 +1,671 @@
+'''The project's own scene format: TOML, read with the standard library.
+
+Part of the scene layer: :func:`load_toml` reads a ``.toml`` scene into the
+scene model (:mod:`whitted.scene.model`).  The file has the tables
+``[render]`` (optional), ``[camera]`` (required), ``[[lights]]``,
+``[materials.NAME]`` and ``[[objects]]``; the project docs describe every
+key.  A scene uses one shading model (``[render] model = "classic"`` or
+``"physical"``), and its materials and lights take that model's keys.
+
+Every mistake is an :class:`~whitted.errors.InputError` with the file and
+the line of the offending key (or of its table's header).  ``tomllib``
+parses the file but reports no positions, so :class:`TomlLocator` scans the
+text once to find the line of each table header and key.
+'''
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from whitted.errors import InputError
+from whitted.scene.model import (
+    Box,
+    Camera,
+    Checker,
+    ClassicMaterial,
+    Cone,
+    DirectionalLight,
+    Mesh,
+    Patch,
+    PhysicalMaterial,
+    Plane,
+    PointLight,
+    Polygon,
+    RenderSettings,
+    Scene,
+    SceneObject,
+    Sphere,
+    Triangle,
+)
+from whitted.scene.obj import load_obj
+
+# --------------------------------------------------------------------------
+# Where things are in the text
+# --------------------------------------------------------------------------
+
+_BARE_OR_QUOTED = r'(?:[A-Za-z0-9_-]+|"(?:[^"\\]|\\.)*"|\'[^\']*\')'
+_DOTTED_KEY = re.compile(rf"\s*({_BARE_OR_QUOTED}(?:\s*\.\s*{_BARE_OR_QUOTED})*)\s*=")
+_KEY_PART = re.compile(_BARE_OR_QUOTED)
+
+
+def _key_parts(dotted: str) -> tuple[str, ...]:
+    """'materials."red ball"' -> ('materials', 'red ball')."""
+    parts = []
+    for match in _KEY_PART.finditer(dotted):
+        part = match.group(0)
+        if part[0] in "\"'":
+            part = part[1:-1]
+        parts.append(part)
+    return tuple(parts)
+
+
+class TomlLocator:
+    """Line numbers of the table headers and keys of a TOML text.
+
+    Positions are paths as in the parsed data, with the index of an
+    array-of-tables element: the ``radius`` key of the third ``[[objects]]``
+    is ``("objects", 2, "radius")``.  :meth:`line` falls back to the nearest
+    enclosing table (or key) it knows, so an inline table or an unusual
+    layout still gives a useful line.
+    """
+
+    def __init__(self, text: str):
+        self.lines: dict[tuple, int] = {}
+        array_counts: dict[tuple, int] = {}  # how many [[name]] headers so far
+        table: tuple = ()  # path of the current table
+        depth = 0  # brackets/braces open across lines (a multi-line value)
+        open_string: str | None = None  # the delimiter of an open multi-line string
+
+        for number, line in enumerate(text.splitlines(), start=1):
+            if open_string is None and depth == 0:
+                stripped = line.strip()
+                header = re.match(r"\[\[(.*?)\]\]|\[(.*?)\]", stripped)
+                if header:
+                    is_array = header.group(1) is not None
+                    names = _key_parts(header.group(1) if is_array else header.group(2))
+                    if is_array:
+                        array_counts[names] = array_counts.get(names, 0) + 1
+                    table = self._path(names, array_counts)
+                    self.lines.setdefault(table, number)
+                else:
+                    key = _DOTTED_KEY.match(line)
+                    if key:
+                        self.lines.setdefault(table + _key_parts(key.group(1)), number)
+            depth, open_string = self._scan(line, depth, open_string)
+
+    @staticmethod
+    def _path(names: tuple, array_counts: dict) -> tuple:
+        """Insert the current element index after each array-of-tables name."""
+        path: tuple = ()
+        for i, name in enumerate(names):
+            path += (name,)
+            if names[: i + 1] in array_counts:
+                path += (array_counts[names[: i + 1]] - 1,)
+        return path
+
+    @staticmethod
+    def _scan(line: str, depth: int, open_string: str | None) -> tuple[int, str | None]:
+        """Follow brackets and strings through one line (comments end it)."""
+        i = 0
+        while i < len(line):
+            if open_string is not None:
+                if line.startswith(open_string, i):
+                    i += len(open_string)
+                    open_string = None
+                    continue
+                if line[i] == "\\" and open_string != "'''":
+                    i += 1
+                i += 1
+                continue
+            char = line[i]
+            if char == "#":
+                break
+            if line.startswith('"""', i) or line.startswith("'''", i):
+                open_string = line[i : i + 3]
+                i += 3
+                continue
+            if char in "\"'":
+                end = i + 1
+                while end < len(line) and line[end] != char:
+                    end += 2 if (char == '"' and line[end] == "\\") else 1
+                i = end + 1
+                continue
+            if char in "[{":
+                depth += 1
+            elif char in "]}":
+                depth = max(depth - 1, 0)
+            i += 1
+        return depth, open_string
+
+    def line(self, path: tuple) -> int | None:
+        """Line of ``path``, or of the nearest enclosing table or key found."""
+        for n in range(len(path), 0, -1):
+            if path[:n] in self.lines:
+                return self.lines[path[:n]]
+        return None
+
+
+# --------------------------------------------------------------------------
+# Checking values
+# --------------------------------------------------------------------------
+
+_REQUIRED = object()  # marks a key without a default
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}" + ("" if n == 1 else "s")
+
+
+def _describe(value) -> str:
+    """A value as the user wrote it, for messages."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, dict):
+        return "a table"
+    return repr(value)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+class _Table:
+    """One table of the scene file, with the checks that turn its values into
+    model values.  Every failed check raises an InputError that names the
+    table (``what``) and points at the key's line."""
+
+    def __init__(self, data: dict, path: tuple, what: str, file: str, locator: TomlLocator):
+        self.data = data
+        self.path = path
+        self.what = what
+        self.file = file
+        self.locator = locator
+
+    def error(self, message: str, key: str | None = None) -> InputError:
+        line = self.locator.line(self.path + ((key,) if key else ()))
+        return InputError(f"{self.what}: {message}", self.file, line)
+
+    def check_keys(self, allowed, other_model: dict[str, str] | None = None, model: str = "") -> None:
+        """Reject keys outside ``allowed``.  ``other_model`` maps keys that
+        belong to the other shading model to its name, for a clearer message."""
+        for key in self.data:
+            if key in allowed:
+                continue
+            if other_model and key in other_model:
+                raise self.error(
+                    f"'{key}' belongs to the {other_model[key]} model, "
+                    f'but this scene uses model = "{model}"',
+                    key,
+                )
+            raise self.error(
+                f"unknown key '{key}'; allowed keys: {', '.join(sorted(allowed))}", key
+            )
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def get(self, key: str, default):
+        if key not in self.data:
+            if default is _REQUIRED:
+                raise self.error(f"missing required key '{key}'")
+            return default
+        return self.data[key]
+
+    def number(self, key, default=_REQUIRED, minimum=None, positive=False) -> float:
+        if key not in self.data and default is not _REQUIRED:
+            return float(default)
+        value = self.get(key, default)
+        if not _is_number(value):
+            raise self.error(f"'{key}' must be a number, got {_describe(value)}", key)
+        return self._checked(float(value), key, minimum, positive)
+
+    def _checked(self, value: float, key: str, minimum, positive) -> float:
+        if not math.isfinite(value):
+            raise self.error(f"'{key}' must be finite, got {value}", key)
+        if positive and value <= 0.0:
+            raise self.error(f"'{key}' must be positive, got {value:g}", key)
+        if minimum is not None and value < minimum:
+            raise self.error(f"'{key}' must be at least {minimum:g}, got {value:g}", key)
+        return value
+
+    def integer(self, key, default=_REQUIRED, minimum=None) -> int:
+        if key not in self.data and default is not _REQUIRED:
+            return int(default)
+        value = self.get(key, default)
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise self.error(f"'{key}' must be a whole number, got {_describe(value)}", key)
+        if minimum is not None and value < minimum:
+            raise self.error(f"'{key}' must be at least {minimum}, got {value}", key)
+        return value
+
+    def string(self, key, default=_REQUIRED, choices=None) -> str:
+        value = self.get(key, default)
+        if not isinstance(value, str):
+            raise self.error(f"'{key}' must be a string, got {_describe(value)}", key)
+        if choices is not None and value not in choices:
+            raise self.error(
+                f"'{key}' must be one of {', '.join(choices)}; got {_describe(value)}", key
+            )
+        return value
+
+    def boolean(self, key, default=_REQUIRED) -> bool:
+        value = self.get(key, default)
+        if not isinstance(value, bool):
+            raise self.error(f"'{key}' must be true or false, got {_describe(value)}", key)
+        return value
+
+    def vector(self, key, default=_REQUIRED, nonzero=False) -> np.ndarray:
+        """Three numbers ``[x, y, z]``."""
+        if key not in self.data and default is not _REQUIRED:
+            return np.array(default, dtype=np.float64)
+        result = self._triple(self.get(key, default), key, f"'{key}'")
+        if nonzero and not np.any(result):
+            raise self.error(f"'{key}' must not be the zero vector", key)
+        return result
+
+    def colour(self, key, default=_REQUIRED) -> np.ndarray:
+        """A colour ``[r, g, b]`` or one number for grey; not negative."""
+        if key not in self.data and default is not _REQUIRED:
+            return np.array(default, dtype=np.float64)
+        value = self.get(key, default)
+        if _is_number(value):
+            value = [value] * 3
+        result = self._triple(value, key, f"'{key}'", what="a colour [r, g, b] or a number")
+        if np.any(result < 0.0):
+            raise self.error(f"'{key}' must not be negative, got {result.tolist()}", key)
+        return result
+
+    def _triple(self, value, key, name, what="3 numbers [x, y, z]") -> np.ndarray:
+        if not isinstance(value, list) or not all(_is_number(v) for v in value):
+            raise self.error(f"{name} must be {what}, got {_describe(value)}", key)
+        if len(value) != 3:
+            raise self.error(f"{name} must have 3 numbers, got {len(value)}", key)
+        result = np.array(value, dtype=np.float64)
+        if not np.all(np.isfinite(result)):
+            raise self.error(f"{name} must be finite, got {result.tolist()}", key)
+        return result
+
+    def points(self, key, minimum: int = 3, exactly: int | None = None) -> np.ndarray:
+        """A list of ``[x, y, z]`` points, as an array of shape (K, 3)."""
+        value = self.get(key, _REQUIRED)
+        if not isinstance(value, list):
+            raise self.error(
+                f"'{key}' must be a list of [x, y, z] points, got {_describe(value)}", key
+            )
+        if exactly is not None and len(value) != exactly:
+            raise self.error(f"'{key}' must have exactly {exactly} points, got {len(value)}", key)
+        if len(value) < minimum:
+            raise self.error(f"'{key}' must have at least {minimum} points, got {len(value)}", key)
+        rows = [
+            self._triple(point, key, f"point {i + 1} of '{key}'") for i, point in enumerate(value)
+        ]
+        return np.array(rows)
+
+    def table(self, key: str, what: str) -> "_Table":
+        value = self.data[key]
+        if not isinstance(value, dict):
+            raise self.error(f"'{key}' must be a table, got {_describe(value)}", key)
+        return _Table(value, self.path + (key,), what, self.file, self.locator)
+
+
+# --------------------------------------------------------------------------
+# The sections of a scene file
+# --------------------------------------------------------------------------
+
+TOP_LEVEL = ("render", "camera", "lights", "materials", "objects")
+
+RENDER_KEYS = (
+    "model", "width", "height", "max_depth", "min_weight", "background",
+    "ambient", "stage", "sphere_test", "polygon_test",
+)
+CAMERA_KEYS = ("eye", "look_at", "up", "fov", "fov_axis")
+
+CLASSIC_ONLY_LIGHT_KEYS = ("ambient", "falloff")
+POINT_LIGHT_KEYS = ("type", "position", "intensity", "name", "ambient", "falloff")
+DIRECTIONAL_LIGHT_KEYS = ("type", "direction", "intensity", "name", "ambient")
+
+CLASSIC_MATERIAL_KEYS = (
+    "color", "ka", "kd", "ks", "shininess", "coef_refl", "coef_trans", "ior", "texture",
+)
+PHYSICAL_MATERIAL_KEYS = {  # by kind; "type" and "texture" are shared by all kinds below
+    "diffuse": ("type", "reflectance", "texture"),
+    "mirror": ("type", "specular_reflectance"),
+    "glass": ("type", "int_ior", "ext_ior"),
+}
+ALL_PHYSICAL_MATERIAL_KEYS = ("type", "reflectance", "texture", "specular_reflectance", "int_ior", "ext_ior")
+CHECKER_KEYS = ("type", "color_a", "color_b", "size")
+
+OBJECT_KEYS = {  # besides type, material and name
+    "sphere": ("center", "radius"),
+    "plane": ("point", "normal"),
+    "polygon": ("vertices",),
+    "triangle": ("vertices",),
+    "patch": ("vertices", "normals"),
+    "box": ("min", "max"),
+    "cone": ("base", "base_radius", "apex", "apex_radius"),
+    "cylinder": ("base", "apex", "radius"),
+    "mesh": ("file", "translate", "scale"),
+}
+COMMON_OBJECT_KEYS = ("type", "material", "name")
+
+
+class _SceneReader:
+    def __init__(self, data: dict, file: str, locator: TomlLocator):
+        self.data = data
+        self.file = file
+        self.locator = locator
+        self.root = _Table(data, (), "scene", file, locator)
+        self.model = "classic"
+
+    def read(self) -> Scene:
+        self.root.check_keys(TOP_LEVEL)
+        settings = self.render()
+        camera = self.camera()
+        materials = self.materials()
+        lights = [self.light(table, i) for i, table in enumerate(self.array("lights", "light"))]
+        objects = [
+            self.object(table, i, materials) for i, table in enumerate(self.array("objects", "object"))
+        ]
+        return Scene(
+            camera=camera,
+            lights=lights,
+            materials=materials,
+            objects=objects,
+            settings=settings,
+            source=self.file,
+        )
+
+    def array(self, key: str, what: str) -> list[_Table]:
+        """The elements of an array of tables such as ``[[lights]]``."""
+        value = self.data.get(key, [])
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise self.root.error(f"'{key}' must be written as [[{key}]] tables", key)
+        return [
+            _Table(v, (key, i), f"{what} {i + 1}", self.file, self.locator)
+            for i, v in enumerate(value)
+        ]
+
+    # -- [render] and [camera] -------------------------------------------------
+
+    def render(self) -> RenderSettings:
+        defaults = RenderSettings()
+        if "render" not in self.data:
+            return defaults
+        t = self.root.table("render", "[render]")
+        t.check_keys(RENDER_KEYS)
+        self.model = t.string("model", defaults.model, choices=("classic", "physical"))
+        if self.model == "physical" and t.has("ambient"):
+            raise t.error(
+                "'ambient' belongs to the classic model, but this scene uses model = \"physical\"",
+                "ambient",
+            )
+        return RenderSettings(
+            model=self.model,
+            width=t.integer("width", defaults.width, minimum=1),
+            height=t.integer("height", defaults.height, minimum=1),
+            max_depth=t.integer("max_depth", defaults.max_depth, minimum=0),
+            min_weight=t.number("min_weight", defaults.min_weight, minimum=0.0),
+            background=t.colour("background", defaults.background),
+            ambient=t.colour("ambient", defaults.ambient),
+            stage=t.string("stage", defaults.stage, choices=("local", "shadows", "full")),
+            sphere_test=t.string(
+                "sphere_test", defaults.sphere_test, choices=("quadratic", "geometric")
+            ),
+            polygon_test=t.string(
+                "polygon_test", defaults.polygon_test, choices=("crossing", "angle_sum")
+            ),
+        )
+
+    def camera(self) -> Camera:
+        if "camera" not in self.data:
+            raise InputError("missing the required [camera] table", self.file, None)
+        t = self.root.table("camera", "[camera]")
+        t.check_keys(CAMERA_KEYS)
+        eye = t.vector("eye")
+        look_at = t.vector("look_at")
+        up = t.vector("up", [0.0, 1.0, 0.0], nonzero=True)
+        fov = t.number("fov", 45.0)
+        if not 0.0 < fov < 180.0:
+            raise t.error(f"'fov' must be between 0 and 180 degrees, got {fov:g}", "fov")
+        forward = look_at - eye
+        if not np.any(forward):
+            raise t.error("'eye' and 'look_at' are the same point", "look_at")
+        if np.linalg.norm(np.cross(forward, up)) <= 1e-12 * np.linalg.norm(forward) * np.linalg.norm(up):
+            raise t.error("'up' is parallel to the viewing direction", "up")
+        return Camera(
+            eye=eye,
+            look_at=look_at,
+            up=up,
+            fov=fov,
+            fov_axis=t.string("fov_axis", "x", choices=("x", "y")),
+            fov_between="edges",
+        )
+
+    # -- [[lights]] ---------------------------------------------------------------
+
+    def light(self, t: _Table, index: int):
+        kind = t.string("type", choices=("point", "directional"))
+        t.what = f"light {index + 1} ({kind})"
+        allowed = POINT_LIGHT_KEYS if kind == "point" else DIRECTIONAL_LIGHT_KEYS
+        if self.model == "physical":
+            allowed = tuple(k for k in allowed if k not in CLASSIC_ONLY_LIGHT_KEYS)
+            t.check_keys(allowed, {k: "classic" for k in CLASSIC_ONLY_LIGHT_KEYS}, self.model)
+        else:
+            t.check_keys(allowed)
+        name = t.string("name", f"light {index + 1}")
+        intensity = t.colour("intensity", [1.0, 1.0, 1.0])
+        ambient = t.colour("ambient", [0.0, 0.0, 0.0])
+        if kind == "point":
+            return PointLight(
+                position=t.vector("position"),
+                intensity=intensity,
+                ambient=ambient,
+                falloff=t.boolean("falloff", False),
+                name=name,
+            )
+        direction = t.vector("direction", nonzero=True)
+        return DirectionalLight(
+            direction=direction / np.linalg.norm(direction),
+            intensity=intensity,
+            ambient=ambient,
+            name=name,
+        )
+
+    # -- [materials.NAME] -------------------------------------------------------
+
+    def materials(self) -> dict:
+        if "materials" not in self.data:
+            return {}
+        all_materials = self.root.table("materials", "[materials]")
+        result = {}
+        for name in all_materials.data:
+            t = all_materials.table(name, f"material '{name}'")
+            if self.model == "classic":
+                result[name] = self.classic_material(t, name)
+            else:
+                result[name] = self.physical_material(t, name)
+        return result
+
+    def classic_material(self, t: _Table, name: str) -> ClassicMaterial:
+        physical_only = {k: "physical" for k in ALL_PHYSICAL_MATERIAL_KEYS if k not in CLASSIC_MATERIAL_KEYS}
+        t.check_keys(CLASSIC_MATERIAL_KEYS, physical_only, self.model)
+        texture = self.checker(t) if t.has("texture") else None
+        if texture is None and not t.has("color"):
+            raise t.error("missing required key 'color' (or a 'texture')")
+        return ClassicMaterial(
+            color=t.colour("color", texture.color_a if texture else None),
+            ka=t.number("ka", 0.0, minimum=0.0),
+            kd=t.number("kd", 1.0, minimum=0.0),
+            ks=t.number("ks", 0.0, minimum=0.0),
+            shininess=t.number("shininess", 1.0, minimum=0.0),
+            coef_refl=t.number("coef_refl", 0.0, minimum=0.0),
+            coef_trans=t.number("coef_trans", 0.0, minimum=0.0),
+            ior=t.number("ior", 1.0, positive=True),
+            texture=texture,
+            name=name,
+        )
+
+    def physical_material(self, t: _Table, name: str) -> PhysicalMaterial:
+        classic_only = {k: "classic" for k in CLASSIC_MATERIAL_KEYS if k not in ALL_PHYSICAL_MATERIAL_KEYS}
+        t.check_keys(ALL_PHYSICAL_MATERIAL_KEYS, classic_only, self.model)
+        kind = t.string("type", choices=tuple(PHYSICAL_MATERIAL_KEYS))
+        t.what = f"material '{name}' ({kind})"
+        for key in t.data:
+            if key not in PHYSICAL_MATERIAL_KEYS[kind]:
+                kinds = [k for k, keys in PHYSICAL_MATERIAL_KEYS.items() if key in keys]
+                raise t.error(f"'{key}' applies to {' and '.join(kinds)} materials only", key)
+        defaults = PhysicalMaterial(kind=kind)
+        return PhysicalMaterial(
+            kind=kind,
+            reflectance=t.colour("reflectance", defaults.reflectance),
+            specular_reflectance=t.colour("specular_reflectance", defaults.specular_reflectance),
+            int_ior=t.number("int_ior", defaults.int_ior, positive=True),
+            ext_ior=t.number("ext_ior", defaults.ext_ior, positive=True),
+            texture=self.checker(t) if t.has("texture") else None,
+            name=name,
+        )
+
+    def checker(self, material: _Table) -> Checker:
+        t = material.table("texture", f"texture of {material.what}")
+        t.check_keys(CHECKER_KEYS)
+        t.string("type", choices=("checker",))
+        return Checker(
+            color_a=t.colour("color_a"),
+            color_b=t.colour("color_b"),
+            size=t.number("size", 1.0, positive=True),
+        )
+
+    # -- [[objects]] ------------------------------------------------------------
+
+    def object(self, t: _Table, index: int, materials: dict) -> SceneObject:
+        kind = t.string("type", choices=tuple(OBJECT_KEYS))
+        t.what = f"object {index + 1} ({kind})"
+        t.check_keys(COMMON_OBJECT_KEYS + OBJECT_KEYS[kind])
+        material = t.string("material")
+        if material not in materials:
+            known = ", ".join(sorted(materials)) or "(none defined)"
+            raise t.error(f"no material named '{material}'; known materials: {known}", "material")
+        count = sum(1 for o in self.data["objects"][: index + 1] if o.get("type") == kind)
+        name = t.string("name", f"{kind} {count}")
+        return SceneObject(
+            shape=self.shape(t, kind),
+            material=material,
+            name=name,
+            where=f"{self.file}:{self.locator.line(t.path)}",
+        )
+
+    def shape(self, t: _Table, kind: str):
+        if kind == "sphere":
+            return Sphere(center=t.vector("center"), radius=t.number("radius", positive=True))
+        if kind == "plane":
+            normal = t.vector("normal", nonzero=True)
+            return Plane(point=t.vector("point"), normal=normal / np.linalg.norm(normal))
+        if kind == "polygon":
+            return Polygon(vertices=t.points("vertices"))
+        if kind == "triangle":
+            v = t.points("vertices", exactly=3)
+            return Triangle(v[0], v[1], v[2])
+        if kind == "patch":
+            vertices = t.points("vertices")
+            normals = t.points("normals")
+            if len(normals) != len(vertices):
+                raise t.error(
+                    f"'normals' must have one normal per vertex: {_plural(len(vertices), 'vertex')}"
+                    f" but {_plural(len(normals), 'normal')}",
+                    "normals",
+                )
+            if not np.all(np.any(normals, axis=1)):
+                raise t.error("'normals' must not contain the zero vector", "normals")
+            return Patch(vertices=vertices, normals=normals)
+        if kind == "box":
+            lo, hi = t.vector("min"), t.vector("max")
+            if np.any(lo >= hi):
+                raise t.error(
+                    f"'min' must be below 'max' on every axis, got {lo.tolist()} and {hi.tolist()}",
+                    "max",
+                )
+            return Box(lo=lo, hi=hi)
+        if kind in ("cone", "cylinder"):
+            base, apex = t.vector("base"), t.vector("apex")
+            if kind == "cone":
+                base_radius = t.number("base_radius", minimum=0.0)
+                apex_radius = t.number("apex_radius", minimum=0.0)
+                if base_radius == 0.0 and apex_radius == 0.0:
+                    raise t.error("'base_radius' and 'apex_radius' are both zero", "base_radius")
+            else:  # a cylinder is a cone with equal radii
+                base_radius = apex_radius = t.number("radius", positive=True)
+            if np.array_equal(base, apex):
+                raise t.error("'base' and 'apex' are the same point", "apex")
+            return Cone(base=base, base_radius=base_radius, apex=apex, apex_radius=apex_radius)
+        return self.mesh(t)
+
+    def mesh(self, t: _Table) -> Mesh:
+        relative = t.string("file")
+        path = Path(self.file).parent / relative
+        if not path.is_file():
+            raise t.error(f"mesh file not found: {relative} (looked for {path})", "file")
+        mesh = load_obj(path)
+        if t.has("scale") and _is_number(t.data["scale"]):
+            scale = np.full(3, t.number("scale", positive=True))
+        else:
+            scale = t.vector("scale", [1.0, 1.0, 1.0])
+            if np.any(scale <= 0.0):
+                raise t.error(f"'scale' must be positive, got {scale.tolist()}", "scale")
+        translate = t.vector("translate", [0.0, 0.0, 0.0])
+        # Scale, then translate.  Normals take the inverse scale (then renormalise).
+        mesh.vertices = mesh.vertices * scale + translate
+        if mesh.normals is not None:
+            normals = mesh.normals / scale
+            mesh.normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+        return mesh
+
+
+# --------------------------------------------------------------------------
+# Entry point
+# --------------------------------------------------------------------------
+
+
+def load_toml(path) -> Scene:
+    """Read a TOML scene file into a :class:`~whitted.scene.model.Scene`.
+
+    Defaults come from :class:`~whitted.scene.model.RenderSettings` and the
+    model's dataclasses; the camera's fov defaults to 45 degrees across the
+    image width (``fov_axis = "x"``), measured between the image edges.
+    Objects without a ``name`` are named by type and count ("sphere 2");
+    lights without one "light 1", ...; materials by their table name.
+    Each object's ``where`` is "file:line" of its ``[[objects]]`` header.
+    """
+    file = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("no such file", file) from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"cannot read the file: {error}", file) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise _syntax_error(error, file, text) from None
+    return _SceneReader(data, file, TomlLocator(text)).read()
+
+
+def _syntax_error(error: tomllib.TOMLDecodeError, file: str, text: str) -> InputError:
+    """tomllib's message "... (at line 3, column 7)" as an InputError at line 3."""
+    message = str(error)
+    match = re.search(r"\s*\(at line (\d+), column \d+\)$", message)
+    if match:
+        return InputError(f"TOML syntax error: {message[: match.start()]}", file, int(match.group(1)))
+    match = re.search(r"\s*\(at end of document\)$", message)
+    if match:
+        last_line = max(len(text.splitlines()), 1)
+        return InputError(
+            f"TOML syntax error at the end of the file: {message[: match.start()]}", file, last_line
+        )
+    return InputError(f"TOML syntax error: {message}", file, None)

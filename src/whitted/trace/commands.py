@@ -1,0 +1,98 @@
+"""``whitted render`` and ``whitted explain``: the tracer's subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from whitted.errors import InputError
+from whitted.scene.model import Scene
+
+
+def add_scene_options(p: argparse.ArgumentParser) -> None:
+    """Options that override the scene's render settings (shared by every
+    command that renders a scene)."""
+    p.add_argument("scene", help="scene file (.toml or .nff)")
+    p.add_argument("--width", type=int, help="image width (overrides the scene)")
+    p.add_argument("--height", type=int, help="image height (overrides the scene)")
+    p.add_argument("--max-depth", type=int, help="recursive levels below the eye ray (0 = local)")
+    p.add_argument("--min-weight", type=float, help="accumulated-weight cut-off (lecture: 0.01 to 0.05)")
+    p.add_argument("--stage", choices=("local", "shadows", "full"),
+                   help="the lecture's versions: local only, with shadow feelers, full recursive")
+    p.add_argument("--sphere-test", choices=("quadratic", "geometric"), help="ray-sphere routine")
+    p.add_argument("--polygon-test", choices=("crossing", "angle_sum"), help="point-in-polygon test")
+
+
+def load_with_overrides(args: argparse.Namespace) -> Scene:
+    """Load the scene named on the command line and apply the overrides."""
+    from whitted.scene.load import load_scene
+
+    scene = load_scene(args.scene)
+    s = scene.settings
+    for name, value in (("width", args.width), ("height", args.height)):
+        if value is not None:
+            if value < 1:
+                raise InputError(f"--{name} must be a positive number of pixels, got {value}")
+            setattr(s, name, value)
+    if args.max_depth is not None:
+        if args.max_depth < 0:
+            raise InputError(f"--max-depth must be 0 or more, got {args.max_depth}")
+        s.max_depth = args.max_depth
+    if args.min_weight is not None:
+        if not 0.0 <= args.min_weight <= 1.0:
+            raise InputError(f"--min-weight must be between 0 and 1, got {args.min_weight}")
+        s.min_weight = args.min_weight
+    for name in ("stage", "sphere_test", "polygon_test"):
+        if getattr(args, name) is not None:
+            setattr(s, name, getattr(args, name))
+    return scene
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from whitted.image_io import check_format, write_image
+    from pathlib import Path
+
+    from whitted.trace.render import render
+    from whitted.trace.stats import Stats
+
+    check_format(Path(args.output))  # fail before rendering, not after
+    scene = load_with_overrides(args)
+    stats = Stats()
+    start = time.perf_counter()
+    image = render(scene, stats=stats, progress=sys.stderr.isatty())
+    seconds = time.perf_counter() - start
+    write_image(args.output, image)
+    s = scene.settings
+    print(f"wrote {args.output} ({s.width}x{s.height}, {s.model} model, stage {s.stage}, "
+          f"max_depth {s.max_depth}) in {seconds:.2f} s")
+    if args.stats:
+        print(stats.report())
+    if args.stats_json:
+        with open(args.stats_json, "w") as f:
+            json.dump(stats.as_dict(), f, indent=2)
+    return 0
+
+
+def cmd_explain(args: argparse.Namespace) -> int:
+    from whitted.trace.explain import explain_pixel
+
+    scene = load_with_overrides(args)
+    row, col = args.pixel
+    print(explain_pixel(scene, row, col).text())
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("render", help="render a scene to an image (.png, .exr, .npy)")
+    add_scene_options(p)
+    p.add_argument("-o", "--output", required=True, help="output image: .png (sRGB), .exr or .npy (linear)")
+    p.add_argument("--stats", action="store_true", help="print rays by kind, tests and where the time went")
+    p.add_argument("--stats-json", metavar="FILE", help="write the statistics as JSON")
+    p.set_defaults(func=cmd_render)
+
+    p = subparsers.add_parser("explain", help="print the ray tree of one pixel, step by step")
+    add_scene_options(p)
+    p.add_argument("--pixel", nargs=2, type=int, metavar=("ROW", "COL"), required=True)
+    p.set_defaults(func=cmd_explain)

@@ -1,0 +1,192 @@
+"""Explain one pixel: its ray tree, step by step, in the lecture's terms.
+
+The pixel's eye ray is traced by the very functions ``render`` uses, as a
+bundle of one ray, with a :class:`Recorder` attached to the trace context.
+Each step of :mod:`whitted.trace.tracer` and :mod:`whitted.trace.shading`
+reports to it: each call of the tracer (its depth and weight), the first hit,
+each light's feeler, the local colour terms, the reflected and transmitted
+rays with their coefficients, why the recursion stopped, and the colour the
+call returned.  The final colour is the rendered pixel, bit for bit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from whitted.errors import InputError
+from whitted.sampling.patterns import SamplePattern, pixel_centres
+from whitted.scene.model import Scene
+from whitted.trace.render import pattern_rays
+from whitted.trace.tracer import TraceContext, ray_tracer
+
+
+@dataclass
+class RayNode:
+    """One call of the tracer in the ray tree."""
+
+    id: int
+    kind: str  # eye, reflected, transmitted
+    parent: int | None
+    depth: int
+    weight: np.ndarray
+    origin: np.ndarray
+    direction: np.ndarray
+    coefficient: np.ndarray | None = None  # coefRefl or coefTrans that scales this ray's colour
+    total_internal_reflection: bool = False
+    hit: dict | None = None  # object, t, q, normal, entering
+    ambient: np.ndarray | None = None
+    lights: list = field(default_factory=list)  # one dict per light
+    stops: dict = field(default_factory=dict)  # kind of secondary ray -> why it was not traced
+    color: np.ndarray | None = None
+    children: list = field(default_factory=list)
+
+
+class Recorder:
+    """Collects what each step of the tracer did, per ray of the tree."""
+
+    def __init__(self, scene: Scene, background: np.ndarray):
+        self.scene = scene
+        self.background = background
+        self.nodes: list[RayNode] = []
+
+    def new_rays(self, kind, parents, origins, directions, depth, weights, coefs=None, tir=None):
+        ids = []
+        for k in range(len(origins)):  # the few rays of one pixel's tree
+            node = RayNode(len(self.nodes), kind, None if parents is None else int(parents[k]), int(depth),
+                           np.array(weights[k]), np.array(origins[k]), np.array(directions[k]),
+                           None if coefs is None else np.array(coefs[k]),
+                           bool(tir[k]) if tir is not None else False)
+            self.nodes.append(node)
+            if node.parent is not None:
+                self.nodes[node.parent].children.append(node.id)
+            ids.append(node.id)
+        return np.array(ids, dtype=int)
+
+    def hits(self, ids, hit):
+        if ids is None:
+            return
+        hit_rows = set(hit.rows.tolist())
+        for k, i in enumerate(ids):
+            if k not in hit_rows:
+                self.nodes[i].color = self.background.copy()  # missed: background colour
+        for k, i in enumerate(hit.ids):
+            obj = self.scene.objects[hit.obj[k]]
+            self.nodes[i].hit = dict(object=obj.name or f"object {hit.obj[k]}", index=int(hit.obj[k]),
+                                     material=obj.material, t=float(hit.t[k]), q=hit.q[k].copy(),
+                                     normal=hit.n[k].copy(), entering=bool(hit.entering[k]))
+
+    def note(self, what, ids, values):
+        if ids is None:
+            return
+        for k, i in enumerate(ids):
+            node = self.nodes[i]
+            if what == "ambient":
+                node.ambient = np.array(values[k])
+            elif what == "color":
+                node.color = np.array(values[k])
+            elif what.startswith("stop_") and values[k]:
+                node.stops[what[5:]] = str(values[k])
+
+    def light(self, index, ids, candidates, reached, blocker, lit, diffuse, specular):
+        if ids is None:
+            return
+        cand, lit_rows = set(candidates.tolist()), {r: j for j, r in enumerate(lit.tolist())}
+        for k, i in enumerate(ids):
+            light = self.scene.lights[index]
+            entry = dict(index=index, name=light.name, faces=k in cand, reached=bool(reached[k]),
+                         blocker=None, diffuse=None, specular=None)
+            if k in cand and blocker[k] >= 0:
+                entry["blocker"] = self.scene.objects[blocker[k]].name or f"object {blocker[k]}"
+            if k in lit_rows:
+                entry["diffuse"] = np.array(diffuse[lit_rows[k]])
+                entry["specular"] = np.array(specular[lit_rows[k]])
+            self.nodes[i].lights.append(entry)
+
+
+@dataclass
+class Explanation:
+    row: int
+    col: int
+    samples: list[int]
+    roots: list[int]
+    nodes: list[RayNode]
+    color: np.ndarray
+    settings: object
+
+    def text(self) -> str:
+        return format_explanation(self)
+
+
+def explain_pixel(scene: Scene, row: int, col: int, pattern: SamplePattern | None = None) -> Explanation:
+    """Trace one pixel's rays with a recorder attached; the pixel colour is
+    reduced exactly as ``render`` reduces it."""
+    s = scene.settings
+    if pattern is None:
+        pattern = pixel_centres(s.width, s.height)
+    if not (0 <= row < pattern.height and 0 <= col < pattern.width):
+        raise InputError(f"pixel (row {row}, col {col}) is outside the {pattern.width}x{pattern.height} image")
+    ctx = TraceContext(scene)
+    ctx.recorder = Recorder(scene, ctx.background)
+    mine = np.flatnonzero(pattern.pixel == row * pattern.width + col)
+    samples = pattern.sample[mine]
+    origins, directions = pattern_rays(scene, pattern)
+    radiance = np.zeros((pattern.ray_count, 3))
+    roots = []
+    for k in np.unique(samples):  # the pixel's own few rays
+        ids = ctx.recorder.new_rays("eye", None, origins[k:k + 1], directions[k:k + 1], s.max_depth, np.ones((1, 3)))
+        roots.append(int(ids[0]))
+        radiance[k] = ray_tracer(ctx, origins[k:k + 1], directions[k:k + 1], s.max_depth, ids=ids)[0]
+    # reduce as SamplePattern.reduce does, over this pixel's contributions only
+    color = np.array([np.bincount(np.zeros(len(mine), int), weights=pattern.weight[mine] * radiance[samples, c],
+                                  minlength=1)[0] for c in range(3)])
+    return Explanation(row, col, [int(k) for k in np.unique(samples)], roots, ctx.recorder.nodes, color, s)
+
+
+def _v(a) -> str:
+    return "(" + ", ".join(f"{x:.6g}" for x in np.asarray(a)) + ")"
+
+
+def format_explanation(ex: Explanation) -> str:
+    """The ray tree as indented text, one line per step."""
+    s = ex.settings
+    lines = [f"pixel (row {ex.row}, col {ex.col}): model {s.model}, stage {s.stage}, "
+             f"max_depth {s.max_depth}, min_weight {s.min_weight:g}"]
+
+    def walk(i: int, indent: str):
+        node = ex.nodes[i]
+        label = {"eye": "eye ray", "reflected": "reflected ray d1", "transmitted": "transmitted ray d2"}[node.kind]
+        extra = " (total internal reflection: the mirror direction)" if node.total_internal_reflection else ""
+        coef = "" if node.coefficient is None else f", scaled by coef {_v(node.coefficient)}"
+        lines.append(f"{indent}rayTracer(p={_v(node.origin)}, d={_v(node.direction)}, depth={node.depth})"
+                     f"  [{label}{extra}, path weight {np.max(node.weight):.4g}{coef}]")
+        ind = indent + "  "
+        if node.hit is None:
+            lines.append(f"{ind}no intersection: return background {_v(node.color)}")
+            return
+        h = node.hit
+        lines.append(f"{ind}first hit: {h['object']} (material {h['material']}) at t={h['t']:.6g}, "
+                     f"q={_v(h['q'])}, N={_v(h['normal'])}, {'entering' if h['entering'] else 'leaving'}")
+        if node.ambient is not None and np.any(node.ambient):
+            lines.append(f"{ind}ambient: {_v(node.ambient)}")
+        for entry in node.lights:
+            name = f"light {entry['index']} ({entry['name']})"
+            if not entry["faces"]:
+                lines.append(f"{ind}{name}: not lit from this side (N.L <= 0, or not a diffuse surface)")
+            elif entry["blocker"] is not None:
+                lines.append(f"{ind}{name}: feeler blocked by {entry['blocker']}: shadow")
+            else:
+                how = "feeler reached the light" if s.stage != "local" else "no feeler (local tracer)"
+                lines.append(f"{ind}{name}: {how}: diffuse {_v(entry['diffuse'])}, specular {_v(entry['specular'])}")
+        for kind, why in node.stops.items():
+            reason = {"depth": "depth is 0", "weight": f"path weight below min_weight {s.min_weight:g}"}[why]
+            lines.append(f"{ind}{kind} ray not traced: {reason}")
+        for c in node.children:
+            walk(c, ind)
+        lines.append(f"{ind}return colour {_v(node.color)}")
+
+    for root in ex.roots:
+        walk(root, "")
+    lines.append(f"final colour of the pixel: {_v(ex.color)}")
+    return "\n".join(lines)

@@ -1,0 +1,204 @@
+"""The lecture's ray tracer, on bundles of rays.
+
+    Color rayTracer(Point p, Direction d, int depth) {
+        if (ray from p along d does not intersect the surface of any object)
+            return background;
+        q = first point of intersection
+        computedColor = local component (for each light source L, with a feeler)
+        if (depth > 0) {                                   // global component
+            d1 = unit vector from q in direction of perfect reflection
+            d2 = unit vector from q in direction of transmission
+            computedColor += coefRefl  * rayTracer(q, d1, depth - 1)
+            computedColor += coefTrans * rayTracer(q, d2, depth - 1)
+        }
+        return computedColor;
+    }
+
+:func:`ray_tracer` is that function, where ``p`` and ``d`` are arrays of N
+rays.  Rays that miss are answered at once; the rest are compacted (index
+arrays) before shading; the reflected and transmitted rays that survive the
+depth and weight cut-offs are gathered into one bundle for the recursive
+call, and their colours are added back to the rays that spawned them.  A
+single ray (``explain``) is a bundle of one and runs the same code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from whitted.accel.brute_force import BruteForce
+from whitted.geometry.build import compile_shapes
+from whitted.scene.model import Scene
+from whitted.trace.optics import offset_origin, reflect, refract
+from whitted.trace.shading import MaterialTable, local_color, secondary_coefficients
+from whitted.trace.stats import Stats
+from whitted.vector import dot
+
+STAGES = ("local", "shadows", "full")  # the lecture's three versions of the tracer
+
+
+class TraceContext:
+    """A scene made ready for tracing: primitive groups, the intersector,
+    the material table, and the settings; plus the statistics and an
+    optional recorder (``explain``) that every step reports to."""
+
+    def __init__(self, scene: Scene, stats: Stats | None = None, recorder=None):
+        s = scene.settings
+        self.scene = scene
+        self.settings = s
+        self.model = s.model
+        self.groups = compile_shapes(scene.objects, sphere_test=s.sphere_test, polygon_test=s.polygon_test)
+        self.intersector = BruteForce(self.groups)
+        self.materials = MaterialTable.from_scene(scene)
+        index = {name: i for i, name in enumerate(self.materials.names)}
+        self.material_of_object = np.array([index[o.material] for o in scene.objects], dtype=int)
+        self.lights = scene.lights
+        self.background = np.asarray(s.background, dtype=np.float64)
+        ambient = np.asarray(s.ambient, dtype=np.float64) if self.model == "classic" else np.zeros(3)
+        self.ambient_total = ambient + sum((np.asarray(l.ambient) for l in self.lights), np.zeros(3))
+        self.stats = stats if stats is not None else Stats()
+        self.recorder = recorder
+
+    # explain's hooks: no work at all unless a recorder is attached
+    def record(self, what, ids, values):
+        if self.recorder is not None:
+            self.recorder.note(what, ids, values)
+
+    def record_light(self, index, ids, candidates, reached, blocker, lit, diffuse, specular):
+        if self.recorder is not None:
+            self.recorder.light(index, ids, candidates, reached, blocker, lit, diffuse, specular)
+
+
+@dataclass
+class HitPoints:
+    """The rays of a bundle that hit something, compacted: where (q), the
+    unit normal facing the ray (n), the geometric normal (n_geom, facing),
+    whether the ray enters the surface, V = -d, d, material, object and the
+    index of each in the bundle (rows) and in explain's ray tree (ids)."""
+
+    rows: np.ndarray
+    q: np.ndarray
+    n: np.ndarray
+    n_geom: np.ndarray
+    entering: np.ndarray
+    d: np.ndarray
+    v: np.ndarray
+    t: np.ndarray
+    obj: np.ndarray
+    mat: np.ndarray
+    ids: np.ndarray | None
+
+
+def first_point_of_intersection(ctx: TraceContext, p: np.ndarray, d: np.ndarray, ids=None) -> HitPoints:
+    """Lecture: "q = first point of intersection with an object's surface",
+    with the normals there turned to face the ray."""
+    with ctx.stats.intersecting():
+        hits = ctx.intersector.first_hit(p, d, ctx.stats)
+    rows = np.flatnonzero(hits.mask)
+    t, d_hit = hits.t[rows], d[rows]
+    q = p[rows] + t[:, None] * d_hit
+    n_geom = np.empty_like(q)
+    n_shade = np.empty_like(q)
+    for g, group in enumerate(ctx.groups):  # one call per kind of shape
+        sel = np.flatnonzero(hits.group[rows] == g)
+        if len(sel):
+            n_geom[sel], n_shade[sel] = group.normals(q[sel], hits.prim[rows][sel])
+    # N faces the ray: N . d < 0 (contract); the ray enters where it meets the outward side
+    entering = dot(n_geom, d_hit) < 0.0
+    flip = np.where(entering, 1.0, -1.0)[:, None]
+    n_geom, n_shade = n_geom * flip, n_shade * flip
+    # an interpolated normal may lean away from the ray; keep it on the ray's side
+    away = dot(n_shade, d_hit) >= 0.0
+    n_shade[away] = n_geom[away]
+    obj = hits.obj[rows]
+    hit = HitPoints(rows, q, n_shade, n_geom, entering, d_hit, -d_hit, t, obj,
+                    ctx.material_of_object[obj], None if ids is None else ids[rows])
+    if ctx.recorder is not None:
+        ctx.recorder.hits(ids, hit)
+    return hit
+
+
+def ray_tracer(ctx: TraceContext, p: np.ndarray, d: np.ndarray, depth: int,
+               weight: np.ndarray | None = None, ids: np.ndarray | None = None) -> np.ndarray:
+    """Lecture: ``Color rayTracer(Point p, Direction d, int depth)``, for a
+    bundle of rays p, d (N, 3).  ``weight`` (N, 3) is the product of the
+    coefficients along each ray's path (1 for eye rays), for the min_weight
+    cut-off.  Returns the colours (N, 3)."""
+    n = len(p)
+    if weight is None:
+        weight = np.ones((n, 3))
+    stage = ctx.settings.stage
+    # if (ray from p along d does not intersect the surface of any object) return background
+    color = np.tile(ctx.background, (n, 1))
+    hit = first_point_of_intersection(ctx, p, d, ids)
+    if len(hit.rows) == 0:
+        return color
+    # the local component, with feelers unless this is the local-only tracer
+    computed = local_color(ctx, hit, use_feelers=stage != "local")
+    # the global component: reflection and transmission, while depth > 0
+    if stage == "full":
+        computed += global_component(ctx, hit, depth, weight[hit.rows])
+    color[hit.rows] = computed
+    ctx.record("color", hit.ids, computed)
+    return color
+
+
+def global_component(ctx: TraceContext, hit: HitPoints, depth: int, weight: np.ndarray) -> np.ndarray:
+    """Lecture: the "Global Component": ``computedColor += coefRefl *
+    rayTracer(q, d1, depth - 1) + coefTrans * rayTracer(q, d2, depth - 1)``.
+
+    Both kinds of secondary ray go down in one bundle; each carries the
+    index of the hit that spawned it so its colour is added back there."""
+    n = len(hit.q)
+    coef_refl, coef_trans, eta = secondary_coefficients(ctx, hit)
+    # d1: perfect reflection; d2: transmission by Snell's law
+    d1 = reflect(hit.d, hit.n)
+    d2, tir = refract(hit.d, hit.n, eta)
+    if ctx.model == "classic":
+        # total internal reflection: the transmitted ray becomes the mirror ray, weight coefTrans
+        d2[tir] = d1[tir]
+    else:
+        coef_trans[tir] = 0.0  # Fresnel F = 1 already went to the reflected ray
+    o1 = offset_origin(hit.q, hit.n)
+    o2 = np.where(tir[:, None], o1, offset_origin(hit.q, -hit.n))
+
+    spawned = []  # (kind, rows of the hits, origins, directions, coefficients)
+    for kind, coef, origins, dirs in (("reflected", coef_refl, o1, d1), ("transmitted", coef_trans, o2, d2)):
+        wanted = np.max(coef, axis=1) > 0.0
+        path_weight = weight * coef
+        if depth <= 0:
+            ctx.stats.events["depth limit"] += int(wanted.sum())
+            ctx.record("stop_" + kind, hit.ids, np.where(wanted, "depth", ""))
+            continue
+        # accumulated-weight cut-off: stop when the path's weight falls below min_weight
+        heavy = np.max(path_weight, axis=1) >= ctx.settings.min_weight
+        ctx.stats.events["weight cut-off"] += int((wanted & ~heavy).sum())
+        ctx.record("stop_" + kind, hit.ids, np.where(wanted & ~heavy, "weight", ""))
+        if kind == "transmitted":
+            ctx.stats.events["total internal reflection"] += int((wanted & tir).sum())
+        rows = np.flatnonzero(wanted & heavy)
+        ctx.stats.rays[kind] += len(rows)
+        spawned.append((kind, rows, origins[rows], dirs[rows], coef[rows], path_weight[rows]))
+
+    computed = np.zeros((n, 3))
+    if not spawned or sum(len(s[1]) for s in spawned) == 0:
+        return computed
+    owners = np.concatenate([s[1] for s in spawned])
+    child_ids = None
+    if ctx.recorder is not None:
+        child_ids = np.concatenate([
+            ctx.recorder.new_rays(kind, hit.ids[rows], o, d_, depth - 1, w, c, tir[rows] if kind == "transmitted" else None)
+            for kind, rows, o, d_, c, w in spawned
+        ])
+    colours = ray_tracer(
+        ctx,
+        np.concatenate([s[2] for s in spawned]),
+        np.concatenate([s[3] for s in spawned]),
+        depth - 1,
+        np.concatenate([s[5] for s in spawned]),
+        child_ids,
+    )
+    np.add.at(computed, owners, np.concatenate([s[4] for s in spawned]) * colours)
+    return computed

@@ -1,0 +1,26 @@
+"""Small vector helpers on arrays of 3-vectors (..., 3), shared by every module.
+
+The dot product is written out component by component so that a ray gives
+the same bits whether it is traced alone or in a bundle of a million.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot product of (..., 3) arrays."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def norm(a: np.ndarray) -> np.ndarray:
+    return np.sqrt(dot(a, a))
+
+
+def normalize(a: np.ndarray) -> np.ndarray:
+    """Unit vectors along the rows of a (zero rows stay zero)."""
+    n = norm(a)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = a / n[..., None]
+    return np.where(n[..., None] > 0, out, 0.0)

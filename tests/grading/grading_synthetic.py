@@ -1,0 +1,46 @@
+"""Synthetic linear images with known errors, for the grading tests.
+
+``scene_image`` draws a small asymmetric "render": a shaded floor gradient,
+three discs of different colours (one lit from the upper left) and a soft
+shadow, analytically, so that a camera shift by whole pixels can be drawn
+exactly, including the new content at the border.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def scene_image(height: int = 48, width: int = 48, dy: float = 0.0, dx: float = 0.0) -> np.ndarray:
+    """A linear float64 (H, W, 3) image; (dy, dx) moves the camera by pixels."""
+    y, x = np.mgrid[0:height, 0:width].astype(np.float64)
+    y = (y + 0.5 + dy) / height
+    x = (x + 0.5 + dx) / width
+    image = np.empty((height, width, 3))
+    # background: a vertical sky-to-floor gradient, asymmetric left to right
+    image[..., 0] = 0.05 + 0.25 * y + 0.05 * x
+    image[..., 1] = 0.06 + 0.20 * y
+    image[..., 2] = 0.12 + 0.10 * (1 - y) + 0.04 * x
+    # a soft shadow on the floor
+    shadow = np.exp(-(((x - 0.62) / 0.16) ** 2 + ((y - 0.86) / 0.05) ** 2))
+    image *= (1.0 - 0.7 * shadow)[..., None]
+    discs = [  # centre x, centre y, radius, colour
+        (0.30, 0.35, 0.17, (0.70, 0.15, 0.10)),
+        (0.68, 0.55, 0.22, (0.15, 0.55, 0.20)),
+        (0.80, 0.20, 0.09, (0.20, 0.25, 0.75)),
+    ]
+    for cx, cy, r, colour in discs:
+        d2 = ((x - cx) ** 2 + (y - cy) ** 2) / r**2
+        inside = d2 < 1.0
+        # diffuse shading from the upper left, like a lit sphere
+        nz = np.sqrt(np.clip(1.0 - d2, 0.0, 1.0))
+        nx, ny = (x - cx) / r, (y - cy) / r
+        lit = np.clip(-0.5 * nx - 0.5 * ny + 0.7 * nz, 0.0, None) + 0.08
+        image[inside] = np.asarray(colour) * lit[inside][:, None]
+    return image
+
+
+def noisy_runs(image: np.ndarray, runs: int, sigma: float, seed: int) -> list[np.ndarray]:
+    """``runs`` Monte Carlo-like renders of ``image``: unbiased, relative noise ``sigma``."""
+    rng = np.random.default_rng(seed)
+    return [image * (1.0 + sigma * rng.standard_normal(image.shape)) for _ in range(runs)]
