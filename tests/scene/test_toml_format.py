@@ -194,10 +194,10 @@ def test_classic_scene_round_trip(tmp_path):
 
     ball, plane = scene.objects
     assert isinstance(ball.shape, Sphere) and ball.shape.radius == 1
-    assert (ball.material, ball.name, ball.where) == ("red", "left ball", f"{path}:53")
+    assert (ball.material, ball.name, ball.where) == ("red", "left ball", f"{path}:46")
     assert isinstance(plane.shape, Plane)
     np.testing.assert_array_equal(plane.shape.normal, [0, 1, 0])
-    assert (plane.name, plane.where) == ("plane 1", f"{path}:60")
+    assert (plane.name, plane.where) == ("plane 1", f"{path}:53")
     assert scene.material_of(plane) is floor
 
 
@@ -366,7 +366,7 @@ def expect_error(tmp_path, text: str, line: int | None, fragment: str) -> InputE
 
 
 def test_unknown_key_lists_allowed_ones(tmp_path):
-    error = expect_error(tmp_path, CLASSIC_SCENE.replace("radius = 1", "radus = 1"), 55, "unknown key 'radus'")
+    error = expect_error(tmp_path, CLASSIC_SCENE.replace("radius = 1", "radus = 1"), 49, "unknown key 'radus'")
     assert "object 1 (sphere)" in error.message
     assert "allowed keys: center, material, name, radius, type" in error.message
 
@@ -377,7 +377,7 @@ def test_unknown_top_level_table(tmp_path):
 
 def test_missing_required_key_points_at_header(tmp_path):
     text = CLASSIC_SCENE.replace('center = [0, 0, 0]\n', "")
-    expect_error(tmp_path, text, 53, "missing required key 'center'")
+    expect_error(tmp_path, text, 46, "missing required key 'center'")
 
 
 def test_missing_camera(tmp_path):
@@ -395,7 +395,7 @@ def test_wrong_length(tmp_path):
 
 def test_non_finite_number(tmp_path):
     text = CLASSIC_SCENE.replace("shininess = 20", "shininess = inf")
-    expect_error(tmp_path, text, 40, "'shininess' must be finite")
+    expect_error(tmp_path, text, 38, "'shininess' must be finite")
 
 
 def test_non_finite_vector(tmp_path):
@@ -404,18 +404,18 @@ def test_non_finite_vector(tmp_path):
 
 
 def test_negative_radius(tmp_path):
-    error = expect_error(tmp_path, CLASSIC_SCENE.replace("radius = 1", "radius = -1"), 55, "'radius' must be positive")
+    error = expect_error(tmp_path, CLASSIC_SCENE.replace("radius = 1", "radius = -1"), 49, "'radius' must be positive")
     assert "got -1" in error.message
 
 
 def test_unknown_object_type(tmp_path):
     text = CLASSIC_SCENE.replace('type = "plane"', 'type = "torus"')
-    expect_error(tmp_path, text, 61, "'type' must be one of sphere, plane")
+    expect_error(tmp_path, text, 54, "'type' must be one of sphere, plane")
 
 
 def test_unknown_material_names_known_ones(tmp_path):
     text = CLASSIC_SCENE.replace('material = "red"', 'material = "blue"')
-    expect_error(tmp_path, text, 56, "no material named 'blue'; known materials: floor, red")
+    expect_error(tmp_path, text, 50, "no material named 'blue'; known materials: floor, red")
 
 
 def test_classic_key_in_physical_scene(tmp_path):
@@ -425,12 +425,12 @@ def test_classic_key_in_physical_scene(tmp_path):
 
 def test_physical_key_in_classic_scene(tmp_path):
     text = CLASSIC_SCENE.replace("[materials.red]\n", '[materials.red]\ntype = "diffuse"\n')
-    expect_error(tmp_path, text, 36, "'type' belongs to the physical model")
+    expect_error(tmp_path, text, 34, "'type' belongs to the physical model")
 
 
 def test_classic_light_key_in_physical_scene(tmp_path):
     text = PHYSICAL_SCENE.replace("intensity = 10", "intensity = 10\nfalloff = true")
-    expect_error(tmp_path, text, 11, "'falloff' belongs to the classic model")
+    expect_error(tmp_path, text, 12, "'falloff' belongs to the classic model")
 
 
 def test_global_ambient_in_physical_scene(tmp_path):
@@ -439,7 +439,7 @@ def test_global_ambient_in_physical_scene(tmp_path):
 
 def test_key_of_another_physical_kind(tmp_path):
     text = PHYSICAL_SCENE.replace('type = "mirror"', 'type = "mirror"\nint_ior = 1.2')
-    expect_error(tmp_path, text, 29, "'int_ior' applies to glass materials only")
+    expect_error(tmp_path, text, 28, "'int_ior' applies to glass materials only")
 
 
 def test_mesh_file_not_found(tmp_path):
@@ -471,7 +471,7 @@ def test_patch_normal_count(tmp_path):
 
 def test_texture_key_error_points_at_texture_line(tmp_path):
     text = CLASSIC_SCENE.replace("size = 0.5", "side = 0.5")
-    expect_error(tmp_path, text, 46, "texture of material 'floor': unknown key 'side'")
+    expect_error(tmp_path, text, 44, "texture of material 'floor': unknown key 'side'")
 
 
 def test_up_parallel_to_view(tmp_path):

@@ -76,6 +76,11 @@ def tokenise(text: str) -> list[tuple[str, int]]:
     return tokens
 
 
+def _parallel(a: np.ndarray, b: np.ndarray) -> bool:
+    """True when a and b are parallel (or one is zero): no camera basis from them."""
+    return np.linalg.norm(np.cross(a, b)) <= 1e-12 * np.linalg.norm(a) * np.linalg.norm(b)
+
+
 def _is_number(word: str) -> bool:
     try:
         float(word)
@@ -217,8 +222,8 @@ class _NffReader:
         forward = look_at - eye
         if np.linalg.norm(forward) == 0.0:
             raise self.tokens.error("viewpoint 'from' and 'at' are the same point", line)
-        if np.linalg.norm(np.cross(forward, up)) <= 1e-12 * np.linalg.norm(forward) * np.linalg.norm(up):
-            raise self.tokens.error("viewpoint 'up' is zero or parallel to the view direction", line)
+        if _parallel(forward, up):
+            raise self.tokens.error("viewpoint 'up' is zero or along the view direction", line)
         # NFF's angle is vertical and measured between pixel centres (contract: "Camera").
         self.camera = Camera(
             eye=eye, look_at=look_at, up=up, fov=seen["angle"], fov_axis="y", fov_between="centres"

@@ -169,7 +169,8 @@ def _describe(value) -> str:
         return f'"{value}"'
     if isinstance(value, dict):
         return "a table"
-    return repr(value)
+    text = repr(value)
+    return text if len(text) <= 40 else text[:36] + " ..."
 
 
 def _is_number(value) -> bool:
@@ -192,7 +193,7 @@ class _Table:
         line = self.locator.line(self.path + ((key,) if key else ()))
         return InputError(f"{self.what}: {message}", self.file, line)
 
-    def check_keys(self, allowed, other_model: dict[str, str] | None = None, model: str = "") -> None:
+    def check_keys(self, allowed, other_model: dict | None = None, model: str = "") -> None:
         """Reject keys outside ``allowed``.  ``other_model`` maps keys that
         belong to the other shading model to its name, for a clearer message."""
         for key in self.data:
@@ -339,7 +340,9 @@ PHYSICAL_MATERIAL_KEYS = {  # by kind; "type" and "texture" are shared by all ki
     "mirror": ("type", "specular_reflectance"),
     "glass": ("type", "int_ior", "ext_ior"),
 }
-ALL_PHYSICAL_MATERIAL_KEYS = ("type", "reflectance", "texture", "specular_reflectance", "int_ior", "ext_ior")
+ALL_PHYSICAL_MATERIAL_KEYS = (
+    "type", "reflectance", "texture", "specular_reflectance", "int_ior", "ext_ior",
+)
 CHECKER_KEYS = ("type", "color_a", "color_b", "size")
 
 OBJECT_KEYS = {  # besides type, material and name
@@ -371,7 +374,8 @@ class _SceneReader:
         materials = self.materials()
         lights = [self.light(table, i) for i, table in enumerate(self.array("lights", "light"))]
         objects = [
-            self.object(table, i, materials) for i, table in enumerate(self.array("objects", "object"))
+            self.object(table, i, materials)
+            for i, table in enumerate(self.array("objects", "object"))
         ]
         return Scene(
             camera=camera,
@@ -437,7 +441,8 @@ class _SceneReader:
         forward = look_at - eye
         if not np.any(forward):
             raise t.error("'eye' and 'look_at' are the same point", "look_at")
-        if np.linalg.norm(np.cross(forward, up)) <= 1e-12 * np.linalg.norm(forward) * np.linalg.norm(up):
+        sine = np.linalg.norm(np.cross(forward, up)) / (np.linalg.norm(forward) * np.linalg.norm(up))
+        if sine <= 1e-12:
             raise t.error("'up' is parallel to the viewing direction", "up")
         return Camera(
             eye=eye,
@@ -494,7 +499,9 @@ class _SceneReader:
         return result
 
     def classic_material(self, t: _Table, name: str) -> ClassicMaterial:
-        physical_only = {k: "physical" for k in ALL_PHYSICAL_MATERIAL_KEYS if k not in CLASSIC_MATERIAL_KEYS}
+        physical_only = {
+            k: "physical" for k in ALL_PHYSICAL_MATERIAL_KEYS if k not in CLASSIC_MATERIAL_KEYS
+        }
         t.check_keys(CLASSIC_MATERIAL_KEYS, physical_only, self.model)
         texture = self.checker(t) if t.has("texture") else None
         if texture is None and not t.has("color"):
@@ -513,7 +520,9 @@ class _SceneReader:
         )
 
     def physical_material(self, t: _Table, name: str) -> PhysicalMaterial:
-        classic_only = {k: "classic" for k in CLASSIC_MATERIAL_KEYS if k not in ALL_PHYSICAL_MATERIAL_KEYS}
+        classic_only = {
+            k: "classic" for k in CLASSIC_MATERIAL_KEYS if k not in ALL_PHYSICAL_MATERIAL_KEYS
+        }
         t.check_keys(ALL_PHYSICAL_MATERIAL_KEYS, classic_only, self.model)
         kind = t.string("type", choices=tuple(PHYSICAL_MATERIAL_KEYS))
         t.what = f"material '{name}' ({kind})"
@@ -554,11 +563,12 @@ class _SceneReader:
             raise t.error(f"no material named '{material}'; known materials: {known}", "material")
         count = sum(1 for o in self.data["objects"][: index + 1] if o.get("type") == kind)
         name = t.string("name", f"{kind} {count}")
+        line = self.locator.line(t.path)
         return SceneObject(
             shape=self.shape(t, kind),
             material=material,
             name=name,
-            where=f"{self.file}:{self.locator.line(t.path)}",
+            where=f"{self.file}:{line}" if line else self.file,
         )
 
     def shape(self, t: _Table, kind: str):
@@ -574,7 +584,7 @@ class _SceneReader:
             return Triangle(v[0], v[1], v[2])
         if kind == "patch":
             vertices = t.points("vertices")
-            normals = t.points("normals")
+            normals = t.points("normals", minimum=0)  # the count is checked just below
             if len(normals) != len(vertices):
                 raise t.error(
                     f"'normals' must have one normal per vertex: {_plural(len(vertices), 'vertex')}"
@@ -661,7 +671,8 @@ def _syntax_error(error: tomllib.TOMLDecodeError, file: str, text: str) -> Input
     message = str(error)
     match = re.search(r"\s*\(at line (\d+), column \d+\)$", message)
     if match:
-        return InputError(f"TOML syntax error: {message[: match.start()]}", file, int(match.group(1)))
+        line = int(match.group(1))
+        return InputError(f"TOML syntax error: {message[: match.start()]}", file, line)
     match = re.search(r"\s*\(at end of document\)$", message)
     if match:
         last_line = max(len(text.splitlines()), 1)

@@ -152,7 +152,8 @@ def secondary_coefficients(ctx, hit) -> tuple[np.ndarray, np.ndarray, np.ndarray
     entering and ior leaving; physical ext/int entering and int/ext leaving."""
     mt, m = ctx.materials, hit.mat
     if ctx.model == "classic":
-        eta = np.where(hit.entering, 1.0 / mt.ior[m], mt.ior[m])
+        ior = np.where(mt.ior[m] > 0.0, mt.ior[m], 1.0)  # NFF files give ior 0 to opaque surfaces
+        eta = np.where(hit.entering, 1.0 / ior, ior)
         kr = np.repeat(mt.coef_refl[m][:, None], 3, axis=1)
         kt = np.repeat(mt.coef_trans[m][:, None], 3, axis=1)
         return kr, kt, eta

@@ -1,0 +1,210 @@
+"""The numbers behind a verdict, each a small function of two images.
+
+Images are linear float arrays (H, W, 3).  Functions named ``*_enc`` take
+sRGB-encoded values in [0, 1] (``encode``): what a viewer sees, and where a
+tolerance like 2/255 means something.  Mean ratios and the gamma fit use
+linear values.  Facts behind the choices: ``shared/design/image-diff-notes.md``.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy import ndimage
+
+from whitted.image_io import srgb_encode
+
+
+def _colour():
+    """colour-science, imported when first needed, without its matplotlib warning."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import colour
+    return colour
+
+
+def encode(linear: np.ndarray) -> np.ndarray:
+    """Linear to sRGB-encoded [0, 1] (clipped first): the display values."""
+    return srgb_encode(linear)
+
+
+# ---------------------------------------------------------------- bad pixels
+
+
+def channel_difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per pixel, the largest absolute channel difference (H, W)."""
+    return np.abs(a - b).max(axis=2)
+
+
+def bad_pixels(test_enc: np.ndarray, ref_enc: np.ndarray, tolerance: float) -> np.ndarray:
+    """Pixels where any channel differs by more than ``tolerance`` (H, W) bool."""
+    return channel_difference(test_enc, ref_enc) > tolerance
+
+
+def _nearest_neighbour_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per pixel of ``a``, the smallest difference to any pixel of ``b``'s 3x3 neighbourhood.
+
+    Outside the image ``b`` is extended linearly (odd reflection), so a shifted
+    gradient still finds its match in the border row.
+    """
+    h, w = a.shape[:2]
+    mode = {"mode": "reflect", "reflect_type": "odd"} if min(h, w) >= 2 else {"mode": "edge"}
+    padded = np.pad(b, ((1, 1), (1, 1), (0, 0)), **mode)
+    best = np.full((h, w), np.inf)
+    for dy in range(3):
+        for dx in range(3):
+            np.minimum(best, channel_difference(a, padded[dy : dy + h, dx : dx + w]), out=best)
+    return best
+
+
+def shift_tolerant_bad_pixels(test_enc: np.ndarray, ref_enc: np.ndarray, tolerance: float) -> np.ndarray:
+    """Pixels still bad when a pixel may match any pixel one step away, both ways.
+
+    Test-to-reference forgives a shifted edge; reference-to-test as well keeps
+    a thin feature that the test lacks from hiding among its neighbours.
+    """
+    return (_nearest_neighbour_error(test_enc, ref_enc) > tolerance) | (
+        _nearest_neighbour_error(ref_enc, test_enc) > tolerance
+    )
+
+
+def largest_region(mask: np.ndarray) -> tuple[int, tuple[int, int, int, int] | None]:
+    """The size of the largest 8-connected region of ``mask`` and its box (row0, row1, col0, col1)."""
+    labels, count = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    if count == 0:
+        return 0, None
+    sizes = np.bincount(labels.ravel())[1:]
+    biggest = int(np.argmax(sizes))
+    rows, cols = ndimage.find_objects(labels)[biggest]
+    return int(sizes[biggest]), (rows.start, rows.stop - 1, cols.start, cols.stop - 1)
+
+
+def largest_difference(test_enc: np.ndarray, ref_enc: np.ndarray) -> dict:
+    """Where the largest channel difference is, and both pixel values there (as idiff prints)."""
+    diff = channel_difference(test_enc, ref_enc)
+    row, col = np.unravel_index(int(np.argmax(diff)), diff.shape)
+    return {
+        "value": float(diff[row, col]),
+        "row": int(row),
+        "column": int(col),
+        "test": [float(v) for v in test_enc[row, col]],
+        "reference": [float(v) for v in ref_enc[row, col]],
+    }
+
+
+# ------------------------------------------------------------ global checks
+
+
+def mean_ratios(test: np.ndarray, ref: np.ndarray) -> dict:
+    """Per-channel mean(test) / mean(reference) on linear values, and the median per-pixel ratio.
+
+    Pixel-channels where the reference is black (< 1e-3) are left out, and, if
+    either image looks 8-bit (nothing above 1), so are values clipped at 1 on
+    either side: a PNG of a 3x too bright image then still measures 3.  The
+    median per-pixel ratio tells a global scale error (median = mean) from a
+    local one such as a missing shadow (median near 1).
+    """
+    clip = 1.0 if min(test.max(), ref.max()) <= 1.0 else np.inf
+    valid = (ref > 1e-3) & (ref < clip) & (test < clip)
+    channels = []
+    for c in range(3):
+        v = valid[..., c]
+        channels.append(float(test[..., c][v].sum() / ref[..., c][v].sum()) if v.any() else None)
+    if not valid.any():
+        return {"channels": channels, "overall": None, "median": None, "pixels": 0}
+    overall = float(test[valid].sum() / ref[valid].sum())
+    strong = valid & (ref > 1e-2)
+    median = float(np.median(test[strong] / ref[strong])) if strong.any() else overall
+    return {"channels": channels, "overall": overall, "median": median, "pixels": int(valid.any(axis=2).sum())}
+
+
+def fit_exponent(test: np.ndarray, ref: np.ndarray, smooth: int = 1) -> dict | None:
+    """The exponent k in test = c * reference^k, fitted on linear mid-tones (None if too few).
+
+    k = 1 for a correct image, whatever its brightness; about 0.45 when the test
+    was sRGB-encoded twice, about 2.3 when it was not encoded at all.  Only
+    mid-tones (reference encoded in [0.1, 0.9]), unclipped test values, and
+    smooth parts of the reference (3x3 range below 0.05 encoded) take part;
+    two trimmed refits drop outliers such as a missing shadow.  ``smooth`` > 1
+    box-filters both images first (for Monte Carlo noise).
+    """
+    if smooth > 1:
+        test = ndimage.uniform_filter(test, size=(smooth, smooth, 1), mode="reflect")
+        ref = ndimage.uniform_filter(ref, size=(smooth, smooth, 1), mode="reflect")
+    ref_enc, test_enc = encode(ref), encode(test)
+    local_range = ndimage.maximum_filter(ref_enc, size=(3, 3, 1)) - ndimage.minimum_filter(ref_enc, size=(3, 3, 1))
+    mask = (
+        (ref_enc >= 0.1) & (ref_enc <= 0.9) & (test_enc >= 0.02) & (test_enc <= 0.98)
+        & (local_range.max(axis=2) < 0.05)[..., None]
+    )
+    if mask.sum() < 50:
+        return None
+    x, y = np.log(ref[mask]), np.log(test[mask])
+    if x.std() < 0.1:
+        return None
+    keep = np.ones(x.size, dtype=bool)
+    for _ in range(3):
+        slope, intercept = np.polyfit(x[keep], y[keep], 1)
+        residual = np.abs(y - (slope * x + intercept))
+        spread = 1.4826 * np.median(residual[keep])
+        keep = residual <= max(3.0 * spread, 0.02)
+        if keep.sum() < 50:
+            break
+    return {"exponent": float(slope), "scale": float(np.exp(intercept)), "samples": int(keep.sum())}
+
+
+def orientation_errors(test_enc: np.ndarray, ref_enc: np.ndarray) -> dict:
+    """Mean absolute error against the reference as is and flipped: none, vertical, horizontal, both."""
+    return {
+        "none": float(np.abs(test_enc - ref_enc).mean()),
+        "vertical": float(np.abs(test_enc - ref_enc[::-1]).mean()),
+        "horizontal": float(np.abs(test_enc - ref_enc[:, ::-1]).mean()),
+        "both": float(np.abs(test_enc - ref_enc[::-1, ::-1]).mean()),
+    }
+
+
+# ------------------------------------------------------ perceptual and info
+
+
+def flip(test_enc: np.ndarray, ref_enc: np.ndarray) -> tuple[float, np.ndarray]:
+    """Mean FLIP (LDR, NVIDIA flip-evaluator) and its magma error map (H, W, 3) in [0, 1]."""
+    import flip_evaluator
+
+    error_map, mean, _params = flip_evaluator.evaluate(
+        np.ascontiguousarray(ref_enc, dtype=np.float32),
+        np.ascontiguousarray(test_enc, dtype=np.float32),
+        "LDR",
+        inputsRGB=True,
+        applyMagma=True,
+    )
+    return float(mean), np.asarray(error_map, dtype=np.float64)
+
+
+def delta_e_2000(test: np.ndarray, ref: np.ndarray) -> tuple[float, float]:
+    """Mean and 95th percentile of CIE Delta E 2000, on linear sRGB clipped to [0, 1] (D65)."""
+    colour = _colour()
+    space = colour.RGB_COLOURSPACES["sRGB"]
+
+    def lab(image):
+        # RGB_to_XYZ with a colourspace does not decode (the values are linear already).
+        xyz = colour.RGB_to_XYZ(np.clip(image, 0.0, 1.0), space)
+        return colour.XYZ_to_Lab(xyz, space.whitepoint)
+
+    delta = colour.delta_E(lab(test), lab(ref), method="CIE 2000")
+    return float(np.mean(delta)), float(np.percentile(delta, 95))
+
+
+def ssim(test_enc: np.ndarray, ref_enc: np.ndarray) -> float | None:
+    """SSIM (scikit-image, 7x7 window) on encoded values; None for images under 7 pixels."""
+    if min(test_enc.shape[:2]) < 7:
+        return None
+    from skimage.metrics import structural_similarity
+
+    return float(structural_similarity(ref_enc, test_enc, data_range=1.0, channel_axis=-1))
+
+
+def psnr(test_enc: np.ndarray, ref_enc: np.ndarray) -> float:
+    """PSNR in dB on encoded values (peak 1); inf for identical images."""
+    mse = float(np.mean((test_enc - ref_enc) ** 2))
+    return float("inf") if mse == 0.0 else float(10.0 * np.log10(1.0 / mse))
