@@ -162,7 +162,8 @@ def check_brightness(ratios: dict, t: Thresholds) -> Check:
     # Global (a scale error in the shading) when the median pixel is off too, or
     # the ratio is a telltale factor; else local (a missing shadow, say).
     known = any(abs(ratios["overall"] / f - 1.0) < 0.05 for f, _, _ in KNOWN_FACTORS)
-    ratios = dict(ratios, **{"global": known or abs(ratios["median"] - 1.0) > t.ratio_warn})
+    medians = [abs(c - 1.0) for c in ratios["medians"] if c is not None]
+    ratios = dict(ratios, **{"global": known or max(medians, default=0.0) > t.ratio_warn})
     reason = brightness_reason(ratios, t) if status != PASS else None
     value = ", ".join("-" if c is None else f"{c:.3f}" for c in ratios["channels"])
     return Check(
@@ -192,12 +193,14 @@ def check_welch(result: dict | None, t: Thresholds) -> Check:
     return Check("welch", name, f"{k} of {n} (min p {result['min_p']:.2g})", threshold, status, reason, 3)
 
 
-def check_region(size: int, box, t: Thresholds, decisive: bool) -> Check:
+def check_region(size: int, box, pixels: int, t: Thresholds, decisive: bool) -> Check:
     """The largest connected region of pixels bad even with the shift tolerance."""
     name = "largest bad region (pixels, after shift tolerance)"
     status = grade(size, t.region_warn, t.region_fail) if decisive else INFO
     reason = None
-    if status in (WARN, FAIL):
+    if status in (WARN, FAIL) and size > pixels / 2:
+        reason = f"most of the image differs: one connected region of {size} of {pixels} pixels"
+    elif status in (WARN, FAIL):
         r0, r1, c0, c1 = box
         reason = f"a region of {size} pixels differs (rows {r0}-{r1}, columns {c0}-{c1}): a missing shadow, reflection or object?"
     threshold = _bands(t.region_warn, t.region_fail) if decisive else "information (Monte Carlo)"
@@ -242,7 +245,9 @@ def diagnose(m: dict, t: Thresholds) -> Diagnosis:
         check_gamma(m["gamma"], t),
         check_brightness(m["mean_ratio"], t),
         check_welch(m.get("welch"), t),
-        check_region(m["largest_region"]["size"], m["largest_region"]["box"], t, not monte_carlo),
+        check_region(
+            m["largest_region"]["size"], m["largest_region"]["box"], m["width"] * m["height"], t, not monte_carlo
+        ),
         check_bad_share(m["bad_share_shift"], t, not monte_carlo),
         info("bad_share_strict", f"bad pixels (> {tol}), strict", _pct(m["bad_share_strict"])),
         check_flip(m["flip_mean"], t),

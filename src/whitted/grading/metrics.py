@@ -96,27 +96,59 @@ def largest_difference(test_enc: np.ndarray, ref_enc: np.ndarray) -> dict:
 # ------------------------------------------------------------ global checks
 
 
+def best_offset(test_enc: np.ndarray, ref_enc: np.ndarray) -> tuple[int, int]:
+    """The whole-pixel shift (dy, dx), each in -1..1, that best aligns the reference to the test.
+
+    Chosen by normalised cross-correlation, which a brightness or contrast
+    error does not change, so that a one-pixel camera shift does not read as
+    a brightness error (a one-row shift moves a 48-pixel image's mean by 2 %).
+    """
+    h, w = test_enc.shape[:2]
+    if min(h, w) < 3:
+        return 0, 0
+    a = test_enc[1:-1, 1:-1].mean(axis=2)
+    a = a - a.mean()
+    best, best_score = (0, 0), -np.inf
+    for dy in (0, -1, 1):
+        for dx in (0, -1, 1):
+            b = ref_enc[1 + dy : h - 1 + dy, 1 + dx : w - 1 + dx].mean(axis=2)
+            b = b - b.mean()
+            norm = np.sqrt((a * a).sum() * (b * b).sum())
+            score = (a * b).sum() / norm if norm > 0 else -np.inf
+            if score > best_score + 1e-9:
+                best, best_score = (dy, dx), score
+    return best
+
+
+def aligned(test: np.ndarray, ref: np.ndarray, offset: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Test without its one-pixel border, and the reference shifted by ``offset`` to match it."""
+    h, w = test.shape[:2]
+    if min(h, w) < 3:
+        return test, ref
+    dy, dx = offset
+    return test[1:-1, 1:-1], ref[1 + dy : h - 1 + dy, 1 + dx : w - 1 + dx]
+
+
 def mean_ratios(test: np.ndarray, ref: np.ndarray) -> dict:
-    """Per-channel mean(test) / mean(reference) on linear values, and the median per-pixel ratio.
+    """Per-channel mean(test) / mean(reference) on linear values, and median per-pixel ratios.
 
     Pixel-channels where the reference is black (< 1e-3) are left out, and, if
     either image looks 8-bit (nothing above 1), so are values clipped at 1 on
     either side: a PNG of a 3x too bright image then still measures 3.  The
-    median per-pixel ratio tells a global scale error (median = mean) from a
-    local one such as a missing shadow (median near 1).
+    per-channel median of per-pixel ratios tells a global scale error (median
+    = mean) from a local one such as a missing shadow (median near 1).
     """
     clip = 1.0 if min(test.max(), ref.max()) <= 1.0 else np.inf
     valid = (ref > 1e-3) & (ref < clip) & (test < clip)
-    channels = []
+    channels, medians = [], []
     for c in range(3):
-        v = valid[..., c]
+        v, strong = valid[..., c], valid[..., c] & (ref[..., c] > 1e-2)
         channels.append(float(test[..., c][v].sum() / ref[..., c][v].sum()) if v.any() else None)
+        medians.append(float(np.median(test[..., c][strong] / ref[..., c][strong])) if strong.any() else channels[-1])
     if not valid.any():
-        return {"channels": channels, "overall": None, "median": None, "pixels": 0}
+        return {"channels": channels, "medians": medians, "overall": None, "pixels": 0}
     overall = float(test[valid].sum() / ref[valid].sum())
-    strong = valid & (ref > 1e-2)
-    median = float(np.median(test[strong] / ref[strong])) if strong.any() else overall
-    return {"channels": channels, "overall": overall, "median": median, "pixels": int(valid.any(axis=2).sum())}
+    return {"channels": channels, "medians": medians, "overall": overall, "pixels": int(valid.any(axis=2).sum())}
 
 
 def fit_exponent(test: np.ndarray, ref: np.ndarray, smooth: int = 1) -> dict | None:
