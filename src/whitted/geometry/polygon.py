@@ -18,7 +18,9 @@ nearly degenerate polygons.
 
 Polygons of a group have different vertex counts; they are padded to the
 largest count K by repeating their last vertex, so the padded edges have zero
-length and change neither test (nor Newell's normal).
+length and change neither test (nor Newell's normal).  The inside test runs
+once per vertex count present, on the polygons of that count, so a quad does
+not pay for a 144-gon in the same group.
 """
 
 from __future__ import annotations
@@ -121,7 +123,11 @@ class PolygonGroup(PrimitiveGroup):
         p = prims[cand]
         points = origins[cand] + t[cand, None] * directions[cand]
         points_2d = np.take_along_axis(points, self.axes[p], axis=1)
-        inside = INSIDE_TESTS[self.inside_test](points_2d, self.vertices_2d[p])
+        test, counts = INSIDE_TESTS[self.inside_test], self.counts[p]
+        inside = np.empty(len(cand), dtype=bool)
+        for k in np.unique(counts):  # one pass per vertex count: no polygon pays for the largest
+            sel = np.flatnonzero(counts == k)
+            inside[sel] = test(points_2d[sel], self.vertices_2d[:, :k][p[sel]])
         t[cand[~inside]] = np.inf
         return t
 

@@ -269,6 +269,7 @@ class RenderSettings:
     stage: Literal["local", "shadows", "full"] = "full"  # the lecture's three versions
     sphere_test: Literal["quadratic", "geometric"] = "quadratic"
     polygon_test: Literal["crossing", "angle_sum"] = "crossing"
+    accel: str = "none"  # how the first hit is found: see whitted.accel
 
 
 @dataclass

@@ -23,6 +23,7 @@ def add_scene_options(p: argparse.ArgumentParser) -> None:
                    help="the lecture's versions: local only, with shadow feelers, full recursive")
     p.add_argument("--sphere-test", choices=("quadratic", "geometric"), help="ray-sphere routine")
     p.add_argument("--polygon-test", choices=("crossing", "angle_sum"), help="point-in-polygon test")
+    p.add_argument("--accel", help="how the first hit is found (none = every ray against every object)")
 
 
 def load_with_overrides(args: argparse.Namespace) -> Scene:
@@ -44,7 +45,7 @@ def load_with_overrides(args: argparse.Namespace) -> Scene:
         if not 0.0 <= args.min_weight <= 1.0:
             raise InputError(f"--min-weight must be between 0 and 1, got {args.min_weight}")
         s.min_weight = args.min_weight
-    for name in ("stage", "sphere_test", "polygon_test"):
+    for name in ("stage", "sphere_test", "polygon_test", "accel"):
         if getattr(args, name) is not None:
             setattr(s, name, getattr(args, name))
     return scene

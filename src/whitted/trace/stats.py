@@ -19,6 +19,7 @@ class Stats:
     rays: Counter = field(default_factory=Counter)  # by kind
     tests: Counter = field(default_factory=Counter)  # ray-primitive tests by primitive kind
     events: Counter = field(default_factory=Counter)  # cut-offs: depth, weight, total internal reflection
+    eye_hits: int = 0  # eye rays that hit something (the SPD benchmark counts them)
     intersect_seconds: float = 0.0
     total_seconds: float = 0.0
 
@@ -35,6 +36,7 @@ class Stats:
         self.rays.update(other.rays)
         self.tests.update(other.tests)
         self.events.update(other.events)
+        self.eye_hits += other.eye_hits
         self.intersect_seconds += other.intersect_seconds
         self.total_seconds += other.total_seconds
 
@@ -43,6 +45,7 @@ class Stats:
             "rays": {k: int(self.rays.get(k, 0)) for k in RAY_KINDS},
             "intersection_tests": {k: int(v) for k, v in sorted(self.tests.items())},
             "events": {k: int(v) for k, v in sorted(self.events.items())},
+            "eye_hits": self.eye_hits,
             "intersect_seconds": self.intersect_seconds,
             "total_seconds": self.total_seconds,
         }
@@ -53,6 +56,8 @@ class Stats:
         lines = ["rays by kind:"]
         for k in RAY_KINDS:
             lines.append(f"  {k:<12} {self.rays.get(k, 0):>12,}")
+            if k == "eye":
+                lines.append(f"    {'that hit':<10} {self.eye_hits:>12,}")
         lines.append(f"  {'total':<12} {total_rays:>12,}")
         tests = sum(self.tests.values())
         lines.append("intersection tests (ray-primitive pairs):")

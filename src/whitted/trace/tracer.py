@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from whitted.accel.brute_force import BruteForce
+from whitted.accel import make_intersector
 from whitted.geometry.build import compile_shapes
 from whitted.scene.model import Scene
 from whitted.trace.optics import offset_origin, reflect, refract
@@ -50,7 +50,7 @@ class TraceContext:
         self.settings = s
         self.model = s.model
         self.groups = compile_shapes(scene.objects, sphere_test=s.sphere_test, polygon_test=s.polygon_test)
-        self.intersector = BruteForce(self.groups)
+        self.intersector = make_intersector(s.accel, self.groups)
         self.materials = MaterialTable.from_scene(scene)
         index = {name: i for i, name in enumerate(self.materials.names)}
         self.material_of_object = np.array([index[o.material] for o in scene.objects], dtype=int)
@@ -127,12 +127,15 @@ def ray_tracer(ctx: TraceContext, p: np.ndarray, d: np.ndarray, depth: int,
     coefficients along each ray's path (1 for eye rays), for the min_weight
     cut-off.  Returns the colours (N, 3)."""
     n = len(p)
-    if weight is None:
+    eye_rays = weight is None
+    if eye_rays:
         weight = np.ones((n, 3))
     stage = ctx.settings.stage
     # if (ray from p along d does not intersect the surface of any object) return background
     color = np.tile(ctx.background, (n, 1))
     hit = first_point_of_intersection(ctx, p, d, ids)
+    if eye_rays:
+        ctx.stats.eye_hits += len(hit.rows)
     if len(hit.rows) == 0:
         return color
     # the local component, with feelers unless this is the local-only tracer
