@@ -56,6 +56,10 @@ def test_concave_polygon_and_padding(test):
     assert down(g, 1.5, 1.5, prim=1) == np.inf  # the notch
     assert down(g, 0.2, 0.2, prim=0, z=6) == pytest.approx(1.0)
     assert down(g, 0.7, 0.7, prim=0, z=6) == np.inf
+    # All of them in one bundle, mixed vertex counts.
+    o = np.array([[0.2, 0.2, 6], [1.5, 1.5, 1], [0.5, 1.5, 1], [0.5, 0.5, 1], [0.7, 0.7, 6]], float)
+    t = g.hit_distance(o, np.tile([0, 0, -1.0], (5, 1)), np.array([0, 1, 1, 2, 0]))
+    np.testing.assert_allclose(t, [1, np.inf, 1, 1, np.inf])
     lo, hi = g.bounds()
     np.testing.assert_allclose(lo[1], [0, 0, 0])
     np.testing.assert_allclose(hi[1], [2, 2, 0])

@@ -54,6 +54,7 @@ class BoxGroup(PrimitiveGroup):
         self.object_index = np.asarray(object_index, dtype=np.int64).reshape(-1)
 
     def hit_distance(self, origins, directions, prims, t_min=0.0):
+        # Lecture: the slab method on the pairs.
         return hit_distance_box(origins, directions, self.lo[prims], self.hi[prims], t_min)
 
     def normals(self, points, prims):
@@ -65,4 +66,5 @@ class BoxGroup(PrimitiveGroup):
         return n, n
 
     def bounds(self):
+        # A box is its own bounds.
         return self.lo.copy(), self.hi.copy()

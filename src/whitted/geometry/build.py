@@ -1,4 +1,4 @@
-"""Compile a scene's shapes into primitive groups (lecture: "Intersection calculations", one routine per kind of object).
+"""Compile a scene's shapes into primitive groups (lecture: "Intersection calculations", one routine per kind).
 
 :func:`compile_shapes` sorts the objects of a scene by shape kind and packs
 each kind into one :class:`~whitted.geometry.base.PrimitiveGroup` of numpy

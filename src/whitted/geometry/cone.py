@@ -28,6 +28,7 @@ def solve_quadratic(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.nda
     full precision as a -> 0 (then q / a runs off to infinity and c / q tends
     to the one root -c / b of the linear equation).
     """
+    # Quadratic formula (as for the sphere), in its cancellation-free form.
     disc = b * b - 4.0 * a * c
     real = disc >= 0.0
     q = -0.5 * (b + np.copysign(np.sqrt(np.where(real, disc, 0.0)), b))
@@ -85,10 +86,11 @@ class ConeGroup(PrimitiveGroup):
         self.slopes = (self.apex_radii - self.base_radii) / self.heights
 
     def hit_distance(self, origins, directions, prims, t_min=0.0):
+        # Quadric: the cone's quadratic, roots limited to the height range.
+        p = prims
         return hit_distance_cone(
-            origins, directions, self.bases[prims], self.axes[prims], self.heights[prims],
-            self.base_radii[prims], self.slopes[prims], t_min,
-        )  # fmt: skip
+            origins, directions, self.bases[p], self.axes[p], self.heights[p], self.base_radii[p], self.slopes[p], t_min
+        )
 
     def normals(self, points, prims):
         # Outward normal: gradient of (distance from axis) - (r0 + k s), i.e. radial - k * axis.

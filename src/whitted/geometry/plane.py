@@ -49,6 +49,7 @@ class PlaneGroup(PrimitiveGroup):
         return cls(n, d, object_index)
 
     def hit_distance(self, origins, directions, prims, t_min=0.0):
+        # Lecture: the plane equation solved for t.
         return hit_distance_plane(origins, directions, self.plane_normals[prims], self.offsets[prims], t_min)
 
     def normals(self, points, prims):
@@ -57,5 +58,6 @@ class PlaneGroup(PrimitiveGroup):
         return n, n
 
     def bounds(self):
+        # An infinite plane is unbounded.
         shape = self.plane_normals.shape
         return np.full(shape, -np.inf), np.full(shape, np.inf)

@@ -137,4 +137,5 @@ class PolygonGroup(PrimitiveGroup):
         return n, n
 
     def bounds(self):
+        # The box around the vertices.
         return self.vertices.min(axis=1), self.vertices.max(axis=1)

@@ -83,6 +83,7 @@ class SphereGroup(PrimitiveGroup):
         self.method = method
 
     def hit_distance(self, origins, directions, prims, t_min=0.0):
+        # Lecture: the quadratic test or Haines' rules, as the scene chooses.
         test = self.METHODS[self.method]
         return test(origins, directions, self.centers[prims], self.radii[prims], t_min)
 
@@ -92,5 +93,6 @@ class SphereGroup(PrimitiveGroup):
         return n, n
 
     def bounds(self):
+        # The cube around the sphere: centre -/+ R on every axis.
         r = self.radii[:, None]
         return self.centers - r, self.centers + r

@@ -88,6 +88,7 @@ class TriangleGroup(PrimitiveGroup):
             self.vertex_normals = np.where(self.smooth[:, None, None], self.vertex_normals, flat)
 
     def hit_distance(self, origins, directions, prims, t_min=0.0):
+        # Möller–Trumbore on the pairs.
         return hit_distance_triangles(origins, directions, self.v0[prims], self.v1[prims], self.v2[prims], t_min)
 
     def normals(self, points, prims):
@@ -101,6 +102,7 @@ class TriangleGroup(PrimitiveGroup):
         return geometric, np.where(usable[:, None], blended, geometric)
 
     def bounds(self):
+        # The box around the three vertices.
         lo = np.minimum(np.minimum(self.v0, self.v1), self.v2)
         hi = np.maximum(np.maximum(self.v0, self.v1), self.v2)
         return lo, hi

@@ -52,7 +52,8 @@ def read_checked(path: str | Path, role: str) -> np.ndarray:
     try:
         image = read_image(path)
     except InputError as exc:
-        raise HardError(f"cannot read the {role} image {Path(path).name}: {exc.message}") from None
+        detail = exc.message.removeprefix("cannot read image: ")
+        raise HardError(f"cannot read the {role} image {Path(path).name}: {detail}") from None
     return image
 
 

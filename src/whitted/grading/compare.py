@@ -15,11 +15,16 @@ import numpy as np
 
 from whitted.grading import metrics
 from whitted.grading.checks import HardError, check_pair, load_pair, read_checked
-from whitted.grading.diagnosis import Diagnosis, diagnose, hard_fail
+from whitted.grading.diagnosis import Diagnosis, diagnose, flipped_view, hard_fail
 from whitted.grading.thresholds import Thresholds, thresholds_for
 from whitted.grading.welch import Estimate, tile_welch
 
 DIFFERENCE_GAIN = 4.0  # the difference picture shows |test - reference| (encoded) times this
+FLIPS = {
+    "vertical": lambda im: im[::-1],
+    "horizontal": lambda im: im[:, ::-1],
+    "both": lambda im: im[::-1, ::-1],
+}
 
 
 @dataclass
@@ -58,12 +63,7 @@ class Result:
 def measure(test: np.ndarray, ref: np.ndarray, t: Thresholds, welch: dict | None = None) -> tuple[dict, dict]:
     """Every metric of two checked linear images, and the display pictures."""
     test_enc, ref_enc = metrics.encode(test), metrics.encode(ref)
-    strict = metrics.bad_pixels(test_enc, ref_enc, t.pixel_tolerance)
-    tolerant = metrics.shift_tolerant_bad_pixels(test_enc, ref_enc, t.pixel_tolerance)
-    size, box = metrics.largest_region(tolerant)
     smooth = t.welch_tile if welch is not None else 1  # Monte Carlo: fit and flip-check tile averages
-    offset = metrics.best_offset(test_enc, ref_enc) if welch is None else (0, 0)
-    test_aligned, ref_aligned = metrics.aligned(test, ref, offset)
     if smooth > 1:
         from scipy import ndimage
 
@@ -71,6 +71,14 @@ def measure(test: np.ndarray, ref: np.ndarray, t: Thresholds, welch: dict | None
         orientation = metrics.orientation_errors(blur(test_enc), blur(ref_enc))
     else:
         orientation = metrics.orientation_errors(test_enc, ref_enc)
+    flipped = flipped_view(orientation, t)
+    if flipped:  # measure the rest against the flipped reference: is the flip the only bug?
+        ref, ref_enc = FLIPS[flipped](ref), FLIPS[flipped](ref_enc)
+    strict = metrics.bad_pixels(test_enc, ref_enc, t.pixel_tolerance)
+    tolerant = metrics.shift_tolerant_bad_pixels(test_enc, ref_enc, t.pixel_tolerance)
+    size, box = metrics.largest_region(tolerant)
+    offset = metrics.best_offset(test_enc, ref_enc) if welch is None else (0, 0)
+    test_aligned, ref_aligned = metrics.aligned(test, ref, offset)
     try:
         flip_mean, flip_map = metrics.flip(test_enc, ref_enc)
     except Exception:  # FLIP refuses some tiny images; it is a summary, not a check
@@ -87,6 +95,7 @@ def measure(test: np.ndarray, ref: np.ndarray, t: Thresholds, welch: dict | None
         "mean_ratio": metrics.mean_ratios(test_aligned, ref_aligned),
         "gamma": metrics.fit_exponent(test_aligned, ref_aligned, smooth),
         "orientation": orientation,
+        "compared_with": "reference" if not flipped else f"reference flipped ({flipped})",
         "flip_mean": flip_mean,
         "delta_e_mean": de_mean,
         "delta_e_p95": de_p95,

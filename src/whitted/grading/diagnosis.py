@@ -79,12 +79,25 @@ def _pct(x: float) -> str:
 # --------------------------------------------------------------- the checks
 
 
+def flipped_view(errors: dict, t: Thresholds) -> str | None:
+    """Which flip of the reference the test matches ("vertical", "horizontal", "both"), or None.
+
+    Flipped means: clearly wrong as is, and much closer to a flipped reference
+    (``errors`` from :func:`whitted.grading.metrics.orientation_errors`).
+    """
+    direct = errors["none"]
+    best = min(("vertical", "horizontal", "both"), key=errors.get)
+    if direct > t.pixel_tolerance / 2 and errors[best] < t.flipped_ratio * direct:
+        return best
+    return None
+
+
 def check_orientation(errors: dict, t: Thresholds) -> Check:
     """Does the test match a flipped reference much better than the reference?"""
     direct = errors["none"]
-    best = min(("vertical", "horizontal", "both"), key=errors.get)
+    flipped = flipped_view(errors, t)
+    best = flipped or min(("vertical", "horizontal", "both"), key=errors.get)
     ratio = errors[best] / direct if direct > 0 else 1.0
-    flipped = direct > t.pixel_tolerance / 2 and ratio < t.flipped_ratio
     reason = None
     if flipped:
         what = {
@@ -92,7 +105,10 @@ def check_orientation(errors: dict, t: Thresholds) -> Check:
             "horizontal": "the image is mirrored left to right: it matches the horizontally flipped reference",
             "both": "the image is rotated by 180 degrees: it matches the reference flipped both ways",
         }[best]
-        reason = f"{what} (mean error {errors[best]:.4f} flipped, {direct:.4f} as is): a flipped camera axis or row order?"
+        reason = (
+            f"{what} (mean error {errors[best]:.4f} flipped, {direct:.4f} as is): a flipped camera axis or row order? "
+            "The other checks compare with the flipped reference"
+        )
     return Check(
         "orientation",
         "error vs flipped reference / error as is",
@@ -264,8 +280,10 @@ def verdict_of(checks: list[Check], m: dict, t: Thresholds) -> Diagnosis:
         (c for c in checks if c.status in (WARN, FAIL)), key=lambda c: (-SEVERITY[c.status], c.priority)
     )
     if flagged:
-        first = flagged[0]
-        return Diagnosis(first.status, first.reason, [c.reason for c in flagged[1:]], checks)
+        first, others = flagged[0], [c.reason for c in flagged[1:]]
+        if first.key == "orientation" and not others:
+            others = ["flipped back, the image matches the reference within tolerance"]
+        return Diagnosis(first.status, first.reason, others, checks)
     if m.get("welch") is not None:
         reason = f"matches the reference within Monte Carlo noise (Welch test on {m['welch']['tiles']} tiles)"
     else:

@@ -115,8 +115,9 @@ def html_page(result: Result, pictures: dict, title: str | None = None) -> str:
     e = html.escape
     width = result.metrics.get("width") if result.metrics else None
     shown = 256 if not width or width < 256 else min(width, 512)
+    captions = dict(PICTURES, reference=(result.metrics or {}).get("compared_with", "reference"))
     figures = "".join(
-        f'<figure><img src="{e(name)}" width="{shown}" alt="{e(stem)}"><figcaption>{e(PICTURES[stem])}</figcaption></figure>'
+        f'<figure><img src="{e(name)}" width="{shown}" alt="{e(stem)}"><figcaption>{e(captions[stem])}</figcaption></figure>'
         for stem, name in pictures.items()
     )
     rows = "".join(

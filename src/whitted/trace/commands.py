@@ -24,6 +24,9 @@ def add_scene_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sphere-test", choices=("quadratic", "geometric"), help="ray-sphere routine")
     p.add_argument("--polygon-test", choices=("crossing", "angle_sum"), help="point-in-polygon test")
     p.add_argument("--accel", help="how the first hit is found (none = every ray against every object)")
+    p.add_argument("--aa", default="none", metavar="MODE",
+                   help="antialiasing: none, supersample:K[:jitter], corners, adaptive[:THRESHOLD[:DEPTH]]")
+    p.add_argument("--seed", type=int, default=0, help="seed of the jittered and sampled modes")
 
 
 def load_with_overrides(args: argparse.Namespace) -> Scene:
@@ -51,23 +54,39 @@ def load_with_overrides(args: argparse.Namespace) -> Scene:
     return scene
 
 
+def antialiasing(args: argparse.Namespace):
+    from whitted.sampling import parse_aa
+
+    return parse_aa(args.aa, args.seed)
+
+
 def cmd_render(args: argparse.Namespace) -> int:
-    from whitted.image_io import check_format, write_image
     from pathlib import Path
 
-    from whitted.trace.render import render
+    from whitted.image_io import check_format, write_image
+    from whitted.sampling.adaptive import sample_map
+    from whitted.trace.render import default_workers, render_samples
     from whitted.trace.stats import Stats
 
-    check_format(Path(args.output))  # fail before rendering, not after
+    for path in (args.output, args.aa_map):
+        if path:
+            check_format(Path(path))  # fail before rendering, not after
+    aa = antialiasing(args)
+    workers = args.workers or default_workers()
+    if workers < 1:
+        raise InputError(f"--workers must be 1 or more, got {args.workers}")
     scene = load_with_overrides(args)
     stats = Stats()
     start = time.perf_counter()
-    image = render(scene, stats=stats, progress=sys.stderr.isatty())
+    pattern, radiance = render_samples(scene, aa, stats, progress=sys.stderr.isatty(), workers=workers)
+    image = pattern.reduce(radiance)
     seconds = time.perf_counter() - start
     write_image(args.output, image)
+    if args.aa_map:
+        write_image(args.aa_map, sample_map(pattern, image))
     s = scene.settings
-    print(f"wrote {args.output} ({s.width}x{s.height}, {s.model} model, stage {s.stage}, "
-          f"max_depth {s.max_depth}) in {seconds:.2f} s")
+    print(f"wrote {args.output} ({s.width}x{s.height}, {s.model} model, stage {s.stage}, max_depth {s.max_depth}, "
+          f"aa {aa}: {pattern.rays_per_pixel:.4g} rays per pixel) in {seconds:.2f} s")
     if args.stats:
         print(stats.report())
     if args.stats_json:
@@ -81,7 +100,7 @@ def cmd_explain(args: argparse.Namespace) -> int:
 
     scene = load_with_overrides(args)
     row, col = args.pixel
-    print(explain_pixel(scene, row, col).text())
+    print(explain_pixel(scene, row, col, antialiasing(args)).text())
     return 0
 
 
@@ -91,6 +110,8 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", required=True, help="output image: .png (sRGB), .exr or .npy (linear)")
     p.add_argument("--stats", action="store_true", help="print rays by kind, tests and where the time went")
     p.add_argument("--stats-json", metavar="FILE", help="write the statistics as JSON")
+    p.add_argument("--aa-map", metavar="FILE", help="also write a picture of where the rays went")
+    p.add_argument("--workers", type=int, help="worker processes (default: all cores); any number gives the same bytes")
     p.set_defaults(func=cmd_render)
 
     p = subparsers.add_parser("explain", help="print the ray tree of one pixel, step by step")

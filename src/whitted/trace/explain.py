@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from whitted.errors import InputError
-from whitted.sampling.patterns import SamplePattern, pixel_centres
+from whitted.sampling import Antialiasing, fixed_pattern
 from whitted.scene.model import Scene
-from whitted.trace.render import pattern_rays
+from whitted.trace.render import pattern_rays, render_samples
 from whitted.trace.tracer import TraceContext, ray_tracer
 
 
@@ -119,12 +119,14 @@ class Explanation:
         return format_explanation(self)
 
 
-def explain_pixel(scene: Scene, row: int, col: int, pattern: SamplePattern | None = None) -> Explanation:
+def explain_pixel(scene: Scene, row: int, col: int, aa: Antialiasing | None = None) -> Explanation:
     """Trace one pixel's rays with a recorder attached; the pixel colour is
-    reduced exactly as ``render`` reduces it."""
+    reduced exactly as ``render`` reduces it, with the same antialiasing."""
     s = scene.settings
-    if pattern is None:
-        pattern = pixel_centres(s.width, s.height)
+    aa = aa or Antialiasing()
+    pattern = fixed_pattern(aa, s.width, s.height)
+    if pattern is None:  # adaptive: where the rays go depends on the whole image
+        pattern, _ = render_samples(scene, aa)
     if not (0 <= row < pattern.height and 0 <= col < pattern.width):
         raise InputError(f"pixel (row {row}, col {col}) is outside the {pattern.width}x{pattern.height} image")
     ctx = TraceContext(scene)
@@ -152,7 +154,7 @@ def format_explanation(ex: Explanation) -> str:
     """The ray tree as indented text, one line per step."""
     s = ex.settings
     lines = [f"pixel (row {ex.row}, col {ex.col}): model {s.model}, stage {s.stage}, "
-             f"max_depth {s.max_depth}, min_weight {s.min_weight:g}"]
+             f"max_depth {s.max_depth}, min_weight {s.min_weight:g}, {len(ex.roots)} eye ray(s)"]
 
     def walk(i: int, indent: str):
         node = ex.nodes[i]

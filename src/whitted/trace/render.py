@@ -1,40 +1,85 @@
 """The lecture's top-level routine: "for (each pixel P of the virtual screen)
 color of P = rayTracer(positionEye, d, maxDepth)".
 
-The pixels' rays come from a sample pattern (pixel centres unless an
-antialiasing pattern is given); they are traced in bundles of
-``RAYS_PER_BUNDLE`` and reduced into pixels by the pattern.
+The pixels' rays come from an antialiasing pattern (``whitted.sampling``;
+pixel centres by default); they are traced in bundles of ``RAYS_PER_BUNDLE``
+consecutive rays (tiles of image rows), in worker processes when
+``workers > 1``, and reduced into pixels by the pattern.  A ray's colour
+does not depend on the bundle it travels in, so any number of workers gives
+the same bytes.
 """
 
 from __future__ import annotations
 
+import os
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+import multiprocessing
 
 import numpy as np
 
 from whitted.camera import primary_rays
-from whitted.sampling.patterns import SamplePattern, pixel_centres
+from whitted.sampling import Antialiasing, make_pattern
+from whitted.sampling.patterns import SamplePattern
 from whitted.scene.model import Scene
 from whitted.trace.stats import Stats
 from whitted.trace.tracer import TraceContext, ray_tracer
 
 RAYS_PER_BUNDLE = 1 << 15
 
+_worker_ctx: TraceContext | None = None  # the scene a forked worker inherits
 
-def trace_rays(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray, progress: bool = False) -> np.ndarray:
+
+def default_workers() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def _trace_bundle(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    ctx.stats.rays["eye"] += len(origins)
+    return ray_tracer(ctx, origins, directions, ctx.settings.max_depth)
+
+
+def _worker_bundle(origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, Stats]:
+    ctx = _worker_ctx
+    ctx.stats = Stats()
+    return _trace_bundle(ctx, origins, directions), ctx.stats
+
+
+def trace_rays(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray, progress: bool = False,
+               workers: int = 1) -> np.ndarray:
     """Radiance (N, 3) of eye rays, traced with ``max_depth`` in bundles."""
+    global _worker_ctx
     n = len(origins)
     out = np.empty((n, 3))
-    starts = range(0, n, RAYS_PER_BUNDLE)  # bundles of rays, not single rays
+    bundles = [(start, min(n, start + RAYS_PER_BUNDLE)) for start in range(0, n, RAYS_PER_BUNDLE)]
+    bar = None
     if progress:
         from tqdm import tqdm
 
-        starts = tqdm(starts, desc="render", unit="bundle", delay=1.0, leave=False)
+        bar = tqdm(total=n, desc="render", unit="ray", unit_scale=True, delay=1.0, leave=False)
     start_time = time.perf_counter()
-    for start in starts:
-        stop = min(n, start + RAYS_PER_BUNDLE)
-        ctx.stats.rays["eye"] += stop - start
-        out[start:stop] = ray_tracer(ctx, origins[start:stop], directions[start:stop], ctx.settings.max_depth)
+    workers = min(workers, len(bundles))
+    if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
+        # worker processes inherit the prepared scene (fork) and return colours and counts
+        _worker_ctx = ctx
+        try:
+            with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+                futures = {pool.submit(_worker_bundle, origins[a:b], directions[a:b]): (a, b) for a, b in bundles}
+                for future in as_completed(futures):
+                    a, b = futures[future]
+                    out[a:b], stats = future.result()
+                    ctx.stats.merge(stats)
+                    if bar is not None:
+                        bar.update(b - a)
+        finally:
+            _worker_ctx = None
+    else:
+        for a, b in bundles:  # bundles of rays, not single rays
+            out[a:b] = _trace_bundle(ctx, origins[a:b], directions[a:b])
+            if bar is not None:
+                bar.update(b - a)
+    if bar is not None:
+        bar.close()
     ctx.stats.total_seconds += time.perf_counter() - start_time
     return out
 
@@ -44,12 +89,26 @@ def pattern_rays(scene: Scene, pattern: SamplePattern) -> tuple[np.ndarray, np.n
     return primary_rays(scene.camera, pattern.width, pattern.height, pattern.film_xy)
 
 
-def render(scene: Scene, pattern: SamplePattern | None = None, stats: Stats | None = None,
-           progress: bool = False) -> np.ndarray:
-    """Render the scene: a linear float image (height, width, 3)."""
+def render_samples(scene: Scene, aa: Antialiasing | None = None, stats: Stats | None = None,
+                   progress: bool = False, workers: int = 1,
+                   pattern: SamplePattern | None = None) -> tuple[SamplePattern, np.ndarray]:
+    """The sample pattern (``pattern``, or the one ``aa`` makes) and the
+    radiance of each of its rays."""
     s = scene.settings
-    if pattern is None:
-        pattern = pixel_centres(s.width, s.height)
     ctx = TraceContext(scene, stats)
-    origins, directions = pattern_rays(scene, pattern)
-    return pattern.reduce(trace_rays(ctx, origins, directions, progress))
+
+    def trace(film_xy: np.ndarray) -> np.ndarray:
+        origins, directions = primary_rays(scene.camera, s.width, s.height, film_xy)
+        return trace_rays(ctx, origins, directions, progress, workers)
+
+    if pattern is not None:
+        return pattern, trace(pattern.film_xy)
+    return make_pattern(aa or Antialiasing(), s.width, s.height, trace)
+
+
+def render(scene: Scene, pattern: SamplePattern | None = None, stats: Stats | None = None,
+           progress: bool = False, workers: int = 1, aa: Antialiasing | None = None) -> np.ndarray:
+    """Render the scene: a linear float image (height, width, 3), through
+    the given sample pattern or antialiasing (pixel centres by default)."""
+    pattern, radiance = render_samples(scene, aa, stats, progress, workers, pattern)
+    return pattern.reduce(radiance)

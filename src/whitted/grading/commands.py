@@ -1,0 +1,122 @@
+"""The ``diff``, ``grade`` and ``reference`` subcommands (registered by ``whitted.cli``).
+
+Exit status: ``diff`` 0 for PASS or WARN, 1 for FAIL (a bad image is a FAIL,
+not an error); ``grade`` and ``reference`` 0 when done.  A mistake in an
+option or a staff file (thresholds, points) is an InputError: one line, 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+from whitted.errors import InputError
+
+
+def register(subparsers) -> None:
+    """Add ``diff``, ``grade`` and ``reference`` to the ``whitted`` command."""
+    p = subparsers.add_parser(
+        "diff",
+        help="compare a render with a reference image: PASS / WARN / FAIL and why",
+        description=(
+            "Compare TEST with REFERENCE (EXR, NPY or PNG; PNG is decoded from sRGB) and print the verdict, "
+            "its reason and the metric table. Thresholds come from --thresholds, else from "
+            "<reference name>.thresholds.toml next to REFERENCE, else the defaults. "
+            "Exit status 0 for PASS or WARN, 1 for FAIL."
+        ),
+    )
+    p.add_argument("test", metavar="TEST", help="the image to grade")
+    p.add_argument("reference", metavar="REFERENCE", help="the reference image")
+    p.add_argument("-o", "--output", metavar="REPORT_DIR", help="write report.html, report.json and PNGs here")
+    p.add_argument("--thresholds", metavar="FILE", help="a threshold TOML file (default: the one next to REFERENCE)")
+    mc = p.add_argument_group(
+        "Monte Carlo images",
+        "For the tile-mean Welch test, both sides need several seeded renders or a per-sample variance image.",
+    )
+    mc.add_argument("--test-runs", nargs="+", default=[], metavar="FILE", help="more renders of the test, other seeds")
+    mc.add_argument("--reference-runs", nargs="+", default=[], metavar="FILE", help="more renders of the reference")
+    mc.add_argument("--test-variance", metavar="FILE", help="per-sample variance image of the test")
+    mc.add_argument("--reference-variance", metavar="FILE", help="per-sample variance image of the reference")
+    mc.add_argument("--test-spp", type=int, default=1, metavar="N", help="samples per pixel behind --test-variance")
+    mc.add_argument("--reference-spp", type=int, default=1, metavar="N", help="samples per pixel behind --reference-variance")
+    p.set_defaults(func=run_diff)
+
+    p = subparsers.add_parser(
+        "grade",
+        help="grade a class: every submission's images against the references",
+        description=(
+            "SUBMISSIONS holds one folder per submission, each with images named after the reference images "
+            "in REFERENCES. Writes one report per submission, summary.csv and summary.html, and a Gradescope "
+            "results.json per submission."
+        ),
+    )
+    p.add_argument("submissions", metavar="SUBMISSIONS", help="folder of submission folders")
+    p.add_argument("references", metavar="REFERENCES", help="folder of reference images (and threshold files)")
+    p.add_argument("-o", "--output", default="grades", metavar="OUT", help="output folder (default: grades)")
+    p.add_argument("--points", metavar="FILE", help="points per scene, TOML (default: 1 each, WARN earns half)")
+    p.add_argument("--workers", type=int, default=None, metavar="N", help="parallel processes (default: CPU count)")
+    p.set_defaults(func=run_grade)
+
+    p = subparsers.add_parser(
+        "reference",
+        help="render reference images (EXR) and their threshold files",
+        description="Render each scene with the project's tracer into REFERENCES/<scene>.exr and "
+        "<scene>.thresholds.toml (kept if it exists, unless --reset-thresholds).",
+    )
+    p.add_argument("scenes", nargs="+", metavar="SCENE", help="scene files")
+    p.add_argument("-o", "--output", required=True, metavar="REFERENCES", help="output folder")
+    p.add_argument("--reset-thresholds", action="store_true", help="overwrite existing threshold files with the defaults")
+    p.set_defaults(func=run_reference)
+
+
+def run_diff(args: argparse.Namespace) -> int:
+    """``whitted diff``: print the verdict and table, write the report; 1 for FAIL."""
+    from whitted.grading.compare import MonteCarlo, compare_files
+    from whitted.grading.report import format_table, write_report
+    from whitted.grading.thresholds import thresholds_for
+
+    for name in ("test_spp", "reference_spp"):
+        if getattr(args, name, 1) < 1:
+            raise InputError(f"--{name.replace('_', '-')} must be at least 1")
+    thresholds = thresholds_for(args.reference, args.thresholds)
+    result = compare_files(
+        args.test,
+        args.reference,
+        thresholds,
+        MonteCarlo(list(args.test_runs), args.test_variance, args.test_spp),
+        MonteCarlo(list(args.reference_runs), args.reference_variance, args.reference_spp),
+    )
+    print(format_table(result))
+    if args.output:
+        print(f"report: {write_report(result, args.output)}")
+    return 1 if result.verdict == "FAIL" else 0
+
+
+def run_grade(args: argparse.Namespace) -> int:
+    """``whitted grade``: every output written; 0 unless a staff file or folder is wrong."""
+    from whitted.grading.batch import grade_class
+    from whitted.grading.gradescope import load_points
+
+    if args.workers is not None and args.workers < 1:
+        raise InputError("--workers must be at least 1")
+    start = time.perf_counter()
+    rows = grade_class(args.submissions, args.references, args.output, load_points(args.points), args.workers)
+    for row in rows:
+        verdicts = [s["verdict"] for s in row["scenes"].values()]
+        print(
+            f"{row['submission']}: {row['score']:g} / {row['max_score']:g} "
+            f"({verdicts.count('PASS')} PASS, {verdicts.count('WARN')} WARN, {verdicts.count('FAIL')} FAIL)"
+        )
+    print(f"graded {len(rows)} submissions in {time.perf_counter() - start:.1f} s: {os.path.join(args.output, 'summary.html')}")
+    return 0
+
+
+def run_reference(args: argparse.Namespace) -> int:
+    """``whitted reference``: render each scene, write EXR and threshold file."""
+    from whitted.grading.references import render_references
+
+    for item in render_references(args.scenes, args.output, args.reset_thresholds):
+        kept = " (kept)" if item["thresholds_kept"] else ""
+        print(f"{item['image']}  {item['size']}  {item['seconds']:.1f} s  thresholds: {item['thresholds']}{kept}")
+    return 0

@@ -1,0 +1,425 @@
+"""The project's scene, described in Mitsuba's terms (no Mitsuba needed here).
+
+:func:`plan_scene` turns a :class:`whitted.scene.model.Scene` into plain
+data: Mitsuba plugin descriptions for the sensor, the lights, the materials
+and the shapes, with every shape Mitsuba has no exact counterpart for turned
+into a triangle mesh.  :mod:`whitted.reference.convert` builds a Mitsuba
+scene from the plan (meshes with ``mi.Mesh``), :mod:`whitted.reference.export`
+writes it as Mitsuba XML (meshes as PLY files).
+
+How each shape is represented:
+
+============  ==============================================================
+sphere        ``sphere`` (exact)
+cylinder      ``cylinder`` with p0, p1, radius (exact; open like ours)
+plane         ``rectangle``, a square of side 2 * PLANE_EXTENT * (scene size)
+              (Mitsuba has no infinite plane: the far horizon is cut off)
+polygon       triangles (ear clipping; exact, flat, convex or concave)
+triangle      triangles (exact)
+patch         triangle fan (0, j, j + 1) with the vertex normals (exact:
+              the same fan and interpolation as the tracer)
+box           12 triangles, outward winding (exact)
+cone          TESSELLATION segments round, vertex normals from the exact
+              cone (an approximation: the silhouette is a polygon)
+mesh          triangles, with its vertex normals if it has them (exact)
+============  ==============================================================
+
+All triangles of one material (and one kind of shading: flat or smooth) go
+into one mesh, so a scene with thousands of polygons is a handful of
+Mitsuba shapes.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from whitted.scene.model import (
+    Box,
+    Checker,
+    ClassicMaterial,
+    Cone,
+    DirectionalLight,
+    Mesh,
+    Patch,
+    PhysicalMaterial,
+    Plane,
+    PointLight,
+    Polygon,
+    Scene,
+    Sphere,
+    Triangle,
+)
+
+TESSELLATION = 512  # segments round a cone
+PLANE_EXTENT = 1.0e4  # half side of a plane's square, in units of the scene's size
+
+TESSELLATED = ("polygon", "triangle", "patch", "box", "cone", "mesh")
+
+
+@dataclass
+class MeshPart:
+    """Triangles of one material: vertices (V, 3), faces (F, 3), optional normals (V, 3)."""
+
+    name: str
+    material: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray | None = None
+
+
+@dataclass
+class Plan:
+    """A scene as Mitsuba plugins, in plain data."""
+
+    sensor: dict
+    integrator: dict
+    materials: dict  # id -> bsdf description (nested dicts, "rgb" and "checker" leaves)
+    lights: dict  # id -> emitter description
+    shapes: list  # dicts: sphere, cylinder, rectangle (with "material")
+    meshes: list[MeshPart]
+    background: np.ndarray | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+def rgb(value) -> dict:
+    return {"type": "rgb", "value": [float(v) for v in np.asarray(value, dtype=np.float64).reshape(3)]}
+
+
+def safe_id(name: str, taken: set) -> str:
+    """A Mitsuba id (letters, digits, _) from a name, unique in ``taken``."""
+    base = re.sub(r"[^A-Za-z0-9_]", "_", name) or "x"
+    if base[0].isdigit():
+        base = "_" + base
+    out, k = base, 1
+    while out in taken:
+        k += 1
+        out = f"{base}_{k}"
+    taken.add(out)
+    return out
+
+
+# --------------------------------------------------------------------------
+# materials and lights
+# --------------------------------------------------------------------------
+
+
+def _texture(colour, texture: Checker | None):
+    if texture is None:
+        return rgb(colour)
+    return {"type": "whitted_checker", "color_a": [float(v) for v in texture.color_a],
+            "color_b": [float(v) for v in texture.color_b], "size": float(texture.size)}
+
+
+def bsdf_of(material) -> dict:
+    if isinstance(material, ClassicMaterial):
+        return {
+            "type": "phong",
+            "color": _texture(material.color, material.texture),
+            "ka": float(material.ka), "kd": float(material.kd), "ks": float(material.ks),
+            "shininess": float(material.shininess), "coef_refl": float(material.coef_refl),
+            "coef_trans": float(material.coef_trans), "ior": float(material.ior),
+        }
+    assert isinstance(material, PhysicalMaterial)
+    if material.kind == "diffuse":
+        return {"type": "twosided", "bsdf": {"type": "diffuse",
+                                             "reflectance": _texture(material.reflectance, material.texture)}}
+    if material.kind == "mirror":
+        return {"type": "twosided", "bsdf": {"type": "conductor", "material": "none",
+                                             "specular_reflectance": rgb(material.specular_reflectance)}}
+    return {"type": "dielectric", "int_ior": float(material.int_ior), "ext_ior": float(material.ext_ior)}
+
+
+def integrator_of(scene: Scene, falloff_ids: list[str]) -> dict:
+    s = scene.settings
+    depth = s.max_depth if s.stage == "full" else 0
+    integrator = {"type": "whitted", "max_depth": int(depth) + 1, "model": s.model}
+    if s.stage == "local":
+        integrator["shadows"] = False
+    if s.min_weight > 0.0:
+        integrator["min_weight"] = float(s.min_weight)
+    if s.model == "classic":
+        ambient = np.asarray(s.ambient, dtype=np.float64) + sum(
+            (np.asarray(l.ambient, dtype=np.float64) for l in scene.lights), np.zeros(3))
+        integrator["ambient"] = [float(v) for v in ambient]
+        if falloff_ids:
+            integrator["falloff"] = ",".join(falloff_ids)
+    return integrator
+
+
+def sensor_of(scene: Scene, far_clip: float) -> dict:
+    cam, s = scene.camera, scene.settings
+    return {
+        "type": "perspective",
+        "fov": cam.fov_x_edges(s.width, s.height),
+        "fov_axis": "x",
+        "near_clip": 1e-2,
+        "far_clip": float(far_clip),
+        "look_at": (np.asarray(cam.eye, float), np.asarray(cam.look_at, float), np.asarray(cam.up, float)),
+        "film": {"type": "hdrfilm", "width": int(s.width), "height": int(s.height),
+                 "rfilter": {"type": "box"}, "pixel_format": "rgb", "component_format": "float32"},
+    }
+
+
+# --------------------------------------------------------------------------
+# shapes
+# --------------------------------------------------------------------------
+
+
+def newell(vertices: np.ndarray) -> np.ndarray:
+    v = vertices - vertices[0]
+    w = np.roll(v, -1, axis=0)
+    return np.array([
+        np.sum((v[:, 1] - w[:, 1]) * (v[:, 2] + w[:, 2])),
+        np.sum((v[:, 2] - w[:, 2]) * (v[:, 0] + w[:, 0])),
+        np.sum((v[:, 0] - w[:, 0]) * (v[:, 1] + w[:, 1])),
+    ])
+
+
+def triangulate_polygon(vertices: np.ndarray) -> np.ndarray:
+    """Triangles (T, 3) of vertex indices covering a planar polygon, convex or
+    concave, wound like the polygon (ear clipping; a fan if that fails)."""
+    k = len(vertices)
+    if k == 3:
+        return np.array([[0, 1, 2]])
+    n = newell(vertices)
+    drop = int(np.argmax(np.abs(n)))
+    axes = [a for a in range(3) if a != drop]
+    p = vertices[:, axes]
+    # orientation of the projection: make it counter-clockwise for the ear test
+    area = 0.5 * np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])
+    ccw = area > 0
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    order = list(range(k)) if ccw else list(range(k))[::-1]
+    scale = max(np.ptp(p[:, 0]), np.ptp(p[:, 1]), 1e-300) ** 2
+    tris = []
+    guard = 0
+    while len(order) > 3 and guard < 4 * k * k:
+        guard += 1
+        m = len(order)
+        clipped = False
+        for i in range(m):
+            a, b, c = order[i - 1], order[i], order[(i + 1) % m]
+            if cross(p[a], p[b], p[c]) <= 1e-14 * scale:
+                continue  # reflex or flat corner
+            inside = False
+            for j in order:
+                if j in (a, b, c):
+                    continue
+                if (cross(p[a], p[b], p[j]) >= 0 and cross(p[b], p[c], p[j]) >= 0
+                        and cross(p[c], p[a], p[j]) >= 0) and not np.array_equal(p[j], p[a]) \
+                        and not np.array_equal(p[j], p[b]) and not np.array_equal(p[j], p[c]):
+                    inside = True
+                    break
+            if not inside:
+                tris.append((a, b, c))
+                del order[i]
+                clipped = True
+                break
+        if not clipped:
+            # only flat corners left (collinear vertices): drop one and go on
+            flat = [i for i in range(m)
+                    if abs(cross(p[order[i - 1]], p[order[i]], p[order[(i + 1) % m]])) <= 1e-14 * scale]
+            if not flat:
+                return np.array([[0, j, j + 1] for j in range(1, k - 1)])
+            del order[flat[0]]
+    if len(order) == 3:
+        tris.append(tuple(order))
+    tris = np.array(tris, dtype=np.int64).reshape(-1, 3)
+    if not ccw:
+        tris = tris[:, ::-1]  # back to the polygon's own winding
+    return tris
+
+
+def box_triangles(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The 12 triangles of an axis-aligned box, wound outward."""
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    # index = 4 * (x is hi) + 2 * (y is hi) + (z is hi)
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5),  # -x, +x
+             (0, 4, 5, 1), (2, 3, 7, 6),  # -y, +y
+             (0, 2, 6, 4), (1, 5, 7, 3)]  # -z, +z
+    faces = []
+    for a, b, c, d in quads:
+        faces += [(a, b, c), (a, c, d)]
+    return corners, np.array(faces)
+
+
+def cone_triangles(cone: Cone, segments: int = TESSELLATION):
+    """Open cone as triangles with the exact outward normals at the vertices."""
+    base, apex = np.asarray(cone.base, float), np.asarray(cone.apex, float)
+    axis = apex - base
+    h = np.linalg.norm(axis)
+    a = axis / h
+    helper = np.eye(3)[int(np.argmin(np.abs(a)))]
+    u = np.cross(a, helper)
+    u /= np.linalg.norm(u)
+    v = np.cross(a, u)
+    r0, r1 = float(cone.base_radius), float(cone.apex_radius)
+    k = (r1 - r0) / h
+    phi = 2.0 * np.pi * np.arange(segments + 1) / segments
+    radial = np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v  # (S+1, 3)
+    normal = radial - k * a
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    # per segment its own four vertices, so a sharp apex gets each segment's normal
+    i = np.arange(segments)
+    b0, b1 = base + r0 * radial[i], base + r0 * radial[i + 1]
+    t0, t1 = apex + r1 * radial[i], apex + r1 * radial[i + 1]
+    vertices = np.stack([b0, b1, t1, t0], axis=1).reshape(-1, 3)
+    normals = np.stack([normal[i], normal[i + 1], normal[i + 1], normal[i]], axis=1).reshape(-1, 3)
+    q = 4 * i[:, None]
+    faces = np.concatenate([q + [0, 1, 2], q + [0, 2, 3]])
+    keep = []
+    for f in faces:  # drop triangles that collapse at a sharp end
+        p = vertices[f]
+        keep.append(np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0])) > 0.0)
+    return vertices, normals, faces[np.array(keep)]
+
+
+def scene_size(scene: Scene) -> tuple[np.ndarray, float]:
+    """Centre and radius of everything but the planes (and the eye)."""
+    points = [np.asarray(scene.camera.eye, float)]
+    for obj in scene.objects:
+        s = obj.shape
+        if isinstance(s, Sphere):
+            points += [np.asarray(s.center) - s.radius, np.asarray(s.center) + s.radius]
+        elif isinstance(s, (Polygon, Patch, Mesh)):
+            v = np.asarray(s.vertices, float).reshape(-1, 3)
+            if len(v):
+                points += [v.min(axis=0), v.max(axis=0)]
+        elif isinstance(s, Triangle):
+            points += [np.asarray(s.v0), np.asarray(s.v1), np.asarray(s.v2)]
+        elif isinstance(s, Box):
+            points += [np.asarray(s.lo), np.asarray(s.hi)]
+        elif isinstance(s, Cone):
+            r = max(s.base_radius, s.apex_radius)
+            points += [np.asarray(s.base) - r, np.asarray(s.base) + r, np.asarray(s.apex) - r, np.asarray(s.apex) + r]
+        elif isinstance(s, Plane):
+            points.append(np.asarray(s.point, float))
+    p = np.array(points, dtype=float)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    return 0.5 * (lo + hi), max(float(np.linalg.norm(hi - lo)) * 0.5, 1.0)
+
+
+def plan_scene(scene: Scene, tessellation: int = TESSELLATION) -> Plan:
+    """The scene as Mitsuba plugin descriptions (see the module docstring)."""
+    taken: set = set()
+    materials = {}
+    material_id = {}
+    for name, m in scene.materials.items():
+        mid = safe_id("mat_" + name, taken)
+        material_id[name] = mid
+        materials[mid] = bsdf_of(m)
+
+    lights, falloff = {}, []
+    for i, light in enumerate(scene.lights):
+        lid = safe_id("light_" + (light.name or str(i)), taken)
+        if isinstance(light, PointLight):
+            lights[lid] = {"type": "point", "position": [float(v) for v in light.position],
+                           "intensity": rgb(light.intensity)}
+            if scene.settings.model == "classic" and light.falloff:
+                falloff.append(lid)
+        elif isinstance(light, DirectionalLight):
+            d = np.asarray(light.direction, float)
+            lights[lid] = {"type": "directional", "direction": [float(v) for v in d / np.linalg.norm(d)],
+                           "irradiance": rgb(light.intensity)}
+        else:
+            raise ValueError(f"light type {type(light).__name__} has no Mitsuba counterpart here")
+
+    centre, radius = scene_size(scene)
+    extent = PLANE_EXTENT * (radius + float(np.linalg.norm(centre)))
+    shapes, groups = [], {}
+    notes = []
+
+    def add_triangles(obj, v, f, n=None):
+        key = (material_id[obj.material], n is not None)
+        groups.setdefault(key, []).append((np.asarray(v, float), np.asarray(f, np.int64), n))
+
+    for obj in scene.objects:
+        s = obj.shape
+        mid = material_id[obj.material]
+        if isinstance(s, Sphere):
+            if s.radius > 0:
+                shapes.append({"type": "sphere", "center": [float(x) for x in s.center],
+                               "radius": float(s.radius), "material": mid})
+        elif isinstance(s, Plane):
+            n = np.asarray(s.normal, float)
+            n = n / np.linalg.norm(n)
+            # centred where the scene's centre projects onto the plane
+            foot = centre - np.dot(centre - np.asarray(s.point, float), n) * n
+            shapes.append({"type": "rectangle", "point": [float(x) for x in foot],
+                           "normal": [float(x) for x in n], "half_size": extent, "material": mid})
+        elif isinstance(s, Cone):
+            r0, r1 = float(s.base_radius), float(s.apex_radius)
+            h = float(np.linalg.norm(np.asarray(s.apex, float) - s.base))
+            if h <= 0.0 or max(r0, r1) <= 0.0:
+                continue
+            if r0 == r1:
+                shapes.append({"type": "cylinder", "p0": [float(x) for x in s.base],
+                               "p1": [float(x) for x in s.apex], "radius": r0, "material": mid})
+            else:
+                v, nn, f = cone_triangles(s, tessellation)
+                add_triangles(obj, v, f, nn)
+        elif isinstance(s, Polygon):
+            v = np.asarray(s.vertices, float)
+            if len(v) >= 3:
+                add_triangles(obj, v, triangulate_polygon(v))
+        elif isinstance(s, Triangle):
+            add_triangles(obj, np.array([s.v0, s.v1, s.v2], float), np.array([[0, 1, 2]]))
+        elif isinstance(s, Patch):
+            v, nn = np.asarray(s.vertices, float), np.asarray(s.normals, float)
+            nn = nn / np.maximum(np.linalg.norm(nn, axis=1, keepdims=True), 1e-300)
+            f = np.array([[0, j, j + 1] for j in range(1, len(v) - 1)])
+            add_triangles(obj, v, f, nn)
+        elif isinstance(s, Box):
+            lo, hi = np.minimum(s.lo, s.hi), np.maximum(s.lo, s.hi)
+            v, f = box_triangles(lo, hi)
+            add_triangles(obj, v, f)
+        elif isinstance(s, Mesh):
+            v = np.asarray(s.vertices, float)
+            f = np.asarray(s.faces, np.int64).reshape(-1, 3)
+            nn = None
+            if s.normals is not None:
+                nn = np.asarray(s.normals, float)
+                nn = nn / np.maximum(np.linalg.norm(nn, axis=1, keepdims=True), 1e-300)
+            add_triangles(obj, v, f, nn)
+        else:
+            raise ValueError(f"shape {type(s).__name__} has no Mitsuba counterpart here")
+
+    meshes = []
+    for (mid, smooth), items in groups.items():
+        vs, fs, ns, offset = [], [], [], 0
+        for v, f, n in items:
+            vs.append(v)
+            fs.append(f + offset)
+            if smooth:
+                ns.append(n)
+            offset += len(v)
+        meshes.append(MeshPart(
+            name=safe_id(f"mesh_{mid}_{'smooth' if smooth else 'flat'}", taken), material=mid,
+            vertices=np.concatenate(vs), faces=np.concatenate(fs),
+            normals=np.concatenate(ns) if smooth else None))
+
+    background = np.asarray(scene.settings.background, float)
+    return Plan(
+        sensor=sensor_of(scene, far_clip=max(1e4, 4.0 * extent)),
+        integrator=integrator_of(scene, falloff),
+        materials=materials, lights=lights, shapes=shapes, meshes=meshes,
+        background=background if np.any(background != 0.0) else None, notes=notes,
+    )
+
+
+def rectangle_frame(point, normal, half_size) -> np.ndarray:
+    """4x4 matrix taking Mitsuba's rectangle ([-1,1]^2 in XY, normal +Z) to the plane's square."""
+    n = np.asarray(normal, float)
+    helper = np.eye(3)[int(np.argmin(np.abs(n)))]
+    u = np.cross(helper, n)
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)  # u x v = n: the rectangle's +Z goes to n
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = u * half_size, v * half_size, n, np.asarray(point, float)
+    return m
