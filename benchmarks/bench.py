@@ -64,7 +64,7 @@ def bench(path: Path, overrides: dict, repeat: int) -> dict:
     total = sum(rays.values())
     return dict(scene=path.name, size=f"{s.width}x{s.height}", depth=s.max_depth, rays=rays, total=total,
                 seconds=best, rays_per_second=total / best,
-                intersect_share=best_stats.intersect_seconds / max(best_stats.total_seconds, 1e-12))
+                intersect_share=best_stats.intersect_seconds / max(best_stats.busy_seconds, 1e-12))
 
 
 def main(argv: list[str] | None = None) -> int:

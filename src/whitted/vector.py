@@ -24,3 +24,12 @@ def normalize(a: np.ndarray) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         out = a / n[..., None]
     return np.where(n[..., None] > 0, out, 0.0)
+
+
+def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points p to the segments a-b, all (..., 3)."""
+    ab = b - a
+    length2 = dot(ab, ab)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.clip(np.where(length2 > 0, dot(p - a, ab) / length2, 0.0), 0.0, 1.0)
+    return norm(p - (a + s[..., None] * ab))

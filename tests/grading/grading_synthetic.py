@@ -44,3 +44,28 @@ def noisy_runs(image: np.ndarray, runs: int, sigma: float, seed: int) -> list[np
     """``runs`` Monte Carlo-like renders of ``image``: unbiased, relative noise ``sigma``."""
     rng = np.random.default_rng(seed)
     return [image * (1.0 + sigma * rng.standard_normal(image.shape)) for _ in range(runs)]
+
+
+def run_command(argv: list[str]) -> int:
+    """Run a ``whitted`` command line: through ``whitted.cli.main`` once the grading
+    commands are wired into it, else through their own ``register`` and argparse
+    (with the same InputError -> 2 rule as the CLI)."""
+    import argparse
+
+    from whitted import cli
+    from whitted.errors import InputError
+
+    if "whitted.grading.commands" in cli.COMMAND_MODULES:
+        return cli.main(argv)
+    from whitted.grading import commands
+
+    parser = argparse.ArgumentParser(prog="whitted")
+    commands.register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        import sys
+
+        print(f"whitted: {exc}", file=sys.stderr)
+        return 2

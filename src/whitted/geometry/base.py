@@ -50,3 +50,9 @@ class PrimitiveGroup(ABC):
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds (lo, hi) of every primitive, each (P, 3);
         infinite for unbounded primitives (planes)."""
+
+    def edge_distance(self, points: np.ndarray, directions: np.ndarray, prims: np.ndarray) -> np.ndarray:
+        """How far inside its silhouette the ray (direction, through its hit
+        point) meets the primitive, as seen along the ray (for the fake soft
+        shadow's penumbra ramp).  Infinite where the shape has no edge (planes)."""
+        return np.full(len(points), np.inf)

@@ -65,6 +65,12 @@ class BoxGroup(PrimitiveGroup):
         n[np.arange(len(points)), face % 3] = np.where(face < 3, -1.0, 1.0)
         return n, n
 
+    def edge_distance(self, points, directions, prims):
+        # on the face that was hit: distance to the nearest edge of that face,
+        # the middle one of the three distances to the slab walls
+        inside = np.minimum(points - self.lo[prims], self.hi[prims] - points)
+        return np.maximum(0.0, np.sort(inside, axis=1)[:, 1])
+
     def bounds(self):
         # A box is its own bounds.
         return self.lo.copy(), self.hi.copy()

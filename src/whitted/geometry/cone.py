@@ -100,6 +100,19 @@ class ConeGroup(PrimitiveGroup):
         n = normalize(radial - slope[:, None] * axis)
         return n, n
 
+    def edge_distance(self, points, directions, prims):
+        # the nearer of: the rims (along the axis), and the side silhouette
+        # (radius at that height minus the ray's closest approach to the axis)
+        axis, base = self.axes[prims], self.bases[prims]
+        h = dot(points - base, axis)
+        to_rim = np.minimum(h, self.heights[prims] - h)
+        cross = np.cross(directions, axis)
+        length = norm(cross)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            b = np.where(length > 1e-12, np.abs(dot(points - base, cross)) / length, 0.0)
+        radius = self.base_radii[prims] + self.slopes[prims] * h
+        return np.maximum(0.0, np.minimum(to_rim, radius - b))
+
     def bounds(self):
         # Each end circle spans r sqrt(1 - a_i^2) about its centre along axis i.
         spread = np.sqrt(np.clip(1.0 - self.axes * self.axes, 0.0, None))

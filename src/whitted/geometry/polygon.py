@@ -31,7 +31,7 @@ import numpy as np
 
 from whitted.geometry.base import PrimitiveGroup
 from whitted.geometry.plane import hit_distance_plane
-from whitted.vector import dot, normalize
+from whitted.vector import dot, normalize, point_segment_distance
 
 
 def newell_normal(vertices: np.ndarray) -> np.ndarray:
@@ -135,6 +135,12 @@ class PolygonGroup(PrimitiveGroup):
         # Newell's normal: from the vertex order by the right-hand rule.
         n = self.plane_normals[prims]
         return n, n
+
+    def edge_distance(self, points, directions, prims):
+        # distance in the polygon's plane from the hit point to the nearest edge
+        v = self.vertices[prims]  # (M, K, 3), padded edges have zero length
+        nxt = np.roll(v, -1, axis=1)
+        return np.min(point_segment_distance(points[:, None, :], v, nxt), axis=1)
 
     def bounds(self):
         # The box around the vertices.

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from whitted.geometry.base import PrimitiveGroup
-from whitted.vector import dot, normalize
+from whitted.vector import dot, norm, normalize
 
 
 def _first_root_after(t_near: np.ndarray, t_far: np.ndarray, hit: np.ndarray, t_min: float) -> np.ndarray:
@@ -91,6 +91,12 @@ class SphereGroup(PrimitiveGroup):
         # Haines step 5 / lecture: unit normal (p - centre) / R, outward.
         n = normalize(points - self.centers[prims])
         return n, n
+
+    def edge_distance(self, points, directions, prims):
+        # radius minus the ray's closest approach to the centre
+        to_centre = self.centers[prims] - points
+        across = to_centre - dot(to_centre, directions)[:, None] * directions
+        return np.maximum(0.0, self.radii[prims] - norm(across))
 
     def bounds(self):
         # The cube around the sphere: centre -/+ R on every axis.

@@ -18,7 +18,7 @@ import numpy as np
 
 from whitted.geometry.base import PrimitiveGroup
 from whitted.geometry.plane import PARALLEL_EPS
-from whitted.vector import dot, norm, normalize
+from whitted.vector import dot, norm, normalize, point_segment_distance
 
 
 def hit_distance_triangles(
@@ -100,6 +100,12 @@ class TriangleGroup(PrimitiveGroup):
         # Flat triangles, and normals that cancel out (opposed vertex normals), keep the face normal.
         usable = self.smooth[prims] & (dot(blended, blended) > 0.0)
         return geometric, np.where(usable[:, None], blended, geometric)
+
+    def edge_distance(self, points, directions, prims):
+        # distance in the triangle's plane from the hit point to the nearest edge
+        a, b, c = self.v0[prims], self.v1[prims], self.v2[prims]
+        return np.minimum(np.minimum(point_segment_distance(points, a, b), point_segment_distance(points, b, c)),
+                          point_segment_distance(points, c, a))
 
     def bounds(self):
         # The box around the three vertices.

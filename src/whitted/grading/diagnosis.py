@@ -120,12 +120,20 @@ def check_orientation(errors: dict, t: Thresholds) -> Check:
     )
 
 
+# A tone-curve bug moves every mid-tone alike: >= 96 % of them fit the power law
+# (measured on four scenes); missing shadows or reflections leave 76-83 %.
+GAMMA_MIN_INLIERS = 0.9
+
+
 def check_gamma(fit: dict | None, t: Thresholds) -> Check:
     """Is the tone curve the reference's, or encoded twice, or not at all?"""
     name = "fitted exponent k (test = c * reference^k)"
     if fit is None:
         return Check("gamma", name, "not measured (too few smooth mid-tones)", "information", INFO, None, 1)
     k = fit["exponent"]
+    if fit["inliers"] < GAMMA_MIN_INLIERS:  # a structural difference, not a tone curve
+        value = f"{k:.3f}, but {100 * (1 - fit['inliers']):.0f} % of mid-tones off the fit: not a tone-curve error"
+        return Check("gamma", name, value, "information", INFO, None, 1)
     status = grade(abs(k - 1.0), t.gamma_warn, t.gamma_fail)
     reason = None
     if status != PASS:

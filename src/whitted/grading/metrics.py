@@ -42,31 +42,33 @@ def bad_pixels(test_enc: np.ndarray, ref_enc: np.ndarray, tolerance: float) -> n
     return channel_difference(test_enc, ref_enc) > tolerance
 
 
-def _nearest_neighbour_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per pixel of ``a``, the smallest difference to any pixel of ``b``'s 3x3 neighbourhood.
+def _outside_neighbourhood(a: np.ndarray, b: np.ndarray, tolerance: float) -> np.ndarray:
+    """Pixels of ``a`` with a channel outside the range of ``b``'s 3x3 neighbourhood, plus ``tolerance``.
 
-    Outside the image ``b`` is extended linearly (odd reflection), so a shifted
-    gradient still finds its match in the border row.
+    A whole-pixel shift moves each value to a neighbour; a sub-pixel shift
+    blends neighbours; both stay within the neighbourhood's range.  Outside
+    the image ``b`` is extended linearly (odd reflection), so a shifted
+    gradient still finds its range in the border row.
     """
     h, w = a.shape[:2]
     mode = {"mode": "reflect", "reflect_type": "odd"} if min(h, w) >= 2 else {"mode": "edge"}
     padded = np.pad(b, ((1, 1), (1, 1), (0, 0)), **mode)
-    best = np.full((h, w), np.inf)
+    low, high = b.copy(), b.copy()
     for dy in range(3):
         for dx in range(3):
-            np.minimum(best, channel_difference(a, padded[dy : dy + h, dx : dx + w]), out=best)
-    return best
+            view = padded[dy : dy + h, dx : dx + w]
+            np.minimum(low, view, out=low)
+            np.maximum(high, view, out=high)
+    return ((a < low - tolerance) | (a > high + tolerance)).any(axis=2)
 
 
 def shift_tolerant_bad_pixels(test_enc: np.ndarray, ref_enc: np.ndarray, tolerance: float) -> np.ndarray:
-    """Pixels still bad when a pixel may match any pixel one step away, both ways.
+    """Pixels still bad when a pixel may match a shift of up to one pixel, both ways.
 
     Test-to-reference forgives a shifted edge; reference-to-test as well keeps
     a thin feature that the test lacks from hiding among its neighbours.
     """
-    return (_nearest_neighbour_error(test_enc, ref_enc) > tolerance) | (
-        _nearest_neighbour_error(ref_enc, test_enc) > tolerance
-    )
+    return _outside_neighbourhood(test_enc, ref_enc, tolerance) | _outside_neighbourhood(ref_enc, test_enc, tolerance)
 
 
 def largest_region(mask: np.ndarray) -> tuple[int, tuple[int, int, int, int] | None]:
@@ -155,7 +157,7 @@ def fit_exponent(test: np.ndarray, ref: np.ndarray, smooth: int = 1) -> dict | N
     """The exponent k in test = c * reference^k, fitted on linear mid-tones (None if too few).
 
     k = 1 for a correct image, whatever its brightness; about 0.45 when the test
-    was sRGB-encoded twice, about 2.3 when it was not encoded at all.  Only
+    was sRGB-encoded twice, 1.8-2.3 when it was not encoded at all.  Only
     mid-tones (reference encoded in [0.1, 0.9]), unclipped test values, and
     smooth parts of the reference (3x3 range below 0.05 encoded) take part;
     two trimmed refits drop outliers such as a missing shadow.  ``smooth`` > 1
@@ -183,7 +185,12 @@ def fit_exponent(test: np.ndarray, ref: np.ndarray, smooth: int = 1) -> dict | N
         keep = residual <= max(3.0 * spread, 0.02)
         if keep.sum() < 50:
             break
-    return {"exponent": float(slope), "scale": float(np.exp(intercept)), "samples": int(keep.sum())}
+    return {
+        "exponent": float(slope),
+        "scale": float(np.exp(intercept)),
+        "samples": int(x.size),
+        "inliers": float(keep.mean()),  # share of samples the fit explains: ~1 for a pure tone-curve error
+    }
 
 
 def orientation_errors(test_enc: np.ndarray, ref_enc: np.ndarray) -> dict:

@@ -23,43 +23,39 @@ from whitted.errors import InputError
 SUFFIX = ".thresholds.toml"
 
 
+def _t(default, doc: str):
+    """A threshold field with its one-line description (printed into threshold files)."""
+    return field(default=default, metadata={"doc": doc})
+
+
 @dataclass(frozen=True)
 class Thresholds:
-    """Every tolerance of ``whitted diff``; each field documents its default."""
+    """Every tolerance of ``whitted diff``, with its default and what it means."""
 
-    # Bad pixels: a pixel is bad if any channel differs by more than this
-    # (sRGB-encoded, [0, 1]).  2/255 leaves room for 8-bit rounding (+-1 LSB).
-    pixel_tolerance: float = 2.0 / 255.0
-    # Share of pixels still bad when each may match any pixel of the other
-    # image's 3x3 neighbourhood (a one-pixel shift tolerance).
-    bad_share_warn: float = 0.005
-    bad_share_fail: float = 0.02
-    # Largest 8-connected region of such pixels, in pixels: a missing shadow,
-    # reflection or object, as opposed to scattered edge pixels.
-    region_warn: int = 25
-    region_fail: int = 50
-    # |mean(test) / mean(reference) - 1| in any channel (linear values).
-    ratio_warn: float = 0.02
-    ratio_fail: float = 0.04
-    # |k - 1| for the exponent k fitted in test = c * reference^k (mid-tones).
-    gamma_warn: float = 0.05
-    gamma_fail: float = 0.10
-    # The image counts as flipped when its mean error against a flipped
-    # reference is below this fraction of its error against the reference.
-    flipped_ratio: float = 0.5
-    # Mean FLIP (LDR).  Off unless set: on small images a one-pixel shift
-    # scores 0.1, as much as a 5 % brightness error (measured, 48x48 and 64x64);
-    # at 512x512 the notes measured <= 0.01 for convention noise, 0.02-0.04 for
-    # sub-pixel shifts, >= 0.045 for gamma or +5 % bugs, 0.2-0.6 for missing terms.
-    flip_warn: float | None = None
-    flip_fail: float | None = None
-    # Monte Carlo images (Welch test on tile means): tile size in pixels, the
-    # family-wise significance level (Sidak over tiles and channels), and how
-    # many rejected tiles make a WARN and a FAIL (more than this many).
-    welch_tile: int = 8
-    welch_alpha: float = 0.01
-    welch_warn_tiles: int = 0
-    welch_fail_tiles: int = 1
+    pixel_tolerance: float = _t(
+        2.0 / 255.0, "a pixel is bad if a channel differs by more than this (sRGB-encoded, 0-1); 2/255 allows 8-bit rounding"
+    )
+    bad_share_warn: float = _t(0.005, "share of pixels still bad with a one-pixel shift tolerance: WARN above")
+    bad_share_fail: float = _t(0.02, "... and FAIL above")
+    region_warn: int = _t(25, "largest 8-connected region of such pixels, in pixels: WARN above")
+    region_fail: int = _t(50, "... and FAIL above (a missing shadow, reflection or object)")
+    ratio_warn: float = _t(0.02, "|mean(test) / mean(reference) - 1| in any channel (linear values): WARN above")
+    ratio_fail: float = _t(0.04, "... and FAIL above")
+    gamma_warn: float = _t(0.05, "|k - 1| for the exponent k fitted in test = c * reference^k (mid-tones): WARN above")
+    gamma_fail: float = _t(0.10, "... and FAIL above (double encoding gives k of about 0.45, none 1.8-2.3)")
+    flipped_ratio: float = _t(
+        0.5, "flipped if the error against a flipped reference is below this fraction of the error as is"
+    )
+    # Mean FLIP is off unless set: on small images a one-pixel shift scores 0.1,
+    # as much as a 5 % brightness error (measured at 48x48 and 64x64).
+    flip_warn: float | None = _t(
+        None, "mean FLIP (LDR): WARN above; off by default. At 512x512: <= 0.01 convention noise, 0.02-0.04 sub-pixel shift"
+    )
+    flip_fail: float | None = _t(None, "... and FAIL above; off by default. >= 0.045 gamma or +5 %, 0.2-0.6 missing terms")
+    welch_tile: int = _t(8, "Monte Carlo images: tile size (pixels) of the Welch test on tile means")
+    welch_alpha: float = _t(0.01, "family-wise significance level (Sidak over tiles and channels)")
+    welch_warn_tiles: int = _t(0, "rejected tiles: WARN above")
+    welch_fail_tiles: int = _t(1, "... and FAIL above")
     # Where these values came from: "defaults" or a file name (not a threshold).
     source: str = field(default="defaults", compare=False)
 
@@ -103,6 +99,8 @@ def load_thresholds(path: str | Path) -> Thresholds:
         checked[key] = value
     if checked.get("welch_tile", 1) < 1:
         raise InputError("threshold 'welch_tile' must be at least 1", str(path))
+    if not 0 < checked.get("welch_alpha", 0.01) < 1:
+        raise InputError("threshold 'welch_alpha' must be between 0 and 1", str(path))
     return dataclasses.replace(DEFAULTS, **checked, source=str(path))
 
 
@@ -125,12 +123,9 @@ def default_file_text(scene: str | None = None) -> str:
         "",
     ]
     for name, f in FIELDS.items():
-        value = f.default
-        if value is None:
-            example = {"flip_warn": 0.02, "flip_fail": 0.05}.get(name, 0.0)
-            lines.append(f"# {name} = {example}    # off by default")
-        elif isinstance(value, float):
-            lines.append(f"{name} = {value:.6g}")
+        lines.append(f"# {f.metadata['doc']}")
+        if f.default is None:
+            lines.append(f"# {name} = {dict(flip_warn=0.02, flip_fail=0.05).get(name, 0.0)}")
         else:
-            lines.append(f"{name} = {value}")
+            lines.append(f"{name} = {f.default!r}")
     return "\n".join(lines) + "\n"

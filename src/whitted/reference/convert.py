@@ -1,7 +1,7 @@
 """The project's scene model as a Mitsuba scene (``mi.load_dict``).
 
-Built from the plan of :mod:`whitted.reference.geometry`: spheres, cylinders
-and planes (squares) as Mitsuba shapes, everything else as ``mi.Mesh``
+Built from the plan of :mod:`whitted.reference.geometry`: spheres and cylinders
+as Mitsuba shapes, everything else as ``mi.Mesh``
 objects filled from numpy; one BSDF object per material, shared by its
 shapes; ``point`` and ``directional`` emitters; a ``constant`` emitter for
 the background; the ``perspective`` sensor with the same rays as
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from whitted.reference.geometry import MeshPart, Plan, plan_scene, rectangle_frame
+from whitted.reference.geometry import MeshPart, Plan, plan_scene
 from whitted.reference.variant import mitsuba
 from whitted.scene.model import Scene
 
@@ -73,11 +73,8 @@ def scene_dict(scene: Scene, plan: Plan | None = None, *, spp: int = 1, sampler:
         d["background"] = {"type": "constant", "radiance": {"type": "rgb",
                                                             "value": [float(v) for v in plan.background]}}
     for i, shape in enumerate(plan.shapes):
-        desc = {k: v for k, v in shape.items() if k not in ("material", "point", "normal", "half_size")}
+        desc = {k: v for k, v in shape.items() if k != "material"}
         desc["bsdf"] = bsdfs[shape["material"]]
-        if shape["type"] == "rectangle":
-            m = rectangle_frame(shape["point"], shape["normal"], shape["half_size"])
-            desc["to_world"] = mi.ScalarTransform4f(m.tolist())
         d[f"shape_{i}"] = desc
     for part in plan.meshes:
         d[part.name] = build_mesh(mi, part, bsdfs[part.material])

@@ -12,8 +12,9 @@ How each shape is represented:
 ============  ==============================================================
 sphere        ``sphere`` (exact)
 cylinder      ``cylinder`` with p0, p1, radius (exact; open like ours)
-plane         ``rectangle``, a square of side 2 * PLANE_EXTENT * (scene size)
-              (Mitsuba has no infinite plane: the far horizon is cut off)
+plane         triangles: a square of half side PLANE_EXTENT * (scene size),
+              as concentric rings (Mitsuba has no infinite plane: the far
+              horizon is cut off; rings keep float32 hit points exact)
 polygon       triangles (ear clipping; exact, flat, convex or concave)
 triangle      triangles (exact)
 patch         triangle fan (0, j, j + 1) with the vertex normals (exact:
@@ -78,7 +79,7 @@ class Plan:
     integrator: dict
     materials: dict  # id -> bsdf description (nested dicts, "rgb" and "checker" leaves)
     lights: dict  # id -> emitter description
-    shapes: list  # dicts: sphere, cylinder, rectangle (with "material")
+    shapes: list  # dicts: sphere, cylinder (with "material")
     meshes: list[MeshPart]
     background: np.ndarray | None = None
     notes: list[str] = field(default_factory=list)
@@ -280,6 +281,40 @@ def cone_triangles(cone: Cone, segments: int = TESSELLATION):
     return vertices, normals, faces[np.array(keep)]
 
 
+def plane_rings(centre, normal, inner: float, outer: float) -> tuple[np.ndarray, np.ndarray]:
+    """A square of half side ``outer`` in the plane, as concentric square rings
+    whose sizes double from ``inner``: each triangle's vertices are about as
+    far from the centre as its points, so float32 hit points stay as exact as
+    the ray itself (one huge quad would lose 1e-4 of its size everywhere)."""
+    n = np.asarray(normal, float)
+    helper = np.eye(3)[int(np.argmin(np.abs(n)))]
+    u = np.cross(helper, n)
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)  # (u, v, n) right-handed: triangles wound (u, v) face n
+    corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], float)  # counter-clockwise in (u, v)
+    sizes = [inner]
+    while sizes[-1] < outer:
+        sizes.append(sizes[-1] * 2.0)
+    points, faces = [], []
+
+    def square(size):
+        base = len(points)
+        for a, b in corners * size:
+            points.append(centre + a * u + b * v)
+        return base
+
+    first = square(sizes[0])
+    faces += [(first, first + 1, first + 2), (first, first + 2, first + 3)]
+    prev = first
+    for size in sizes[1:]:
+        cur = square(size)
+        for i in range(4):
+            j = (i + 1) % 4
+            faces += [(prev + i, cur + i, cur + j), (prev + i, cur + j, prev + j)]
+        prev = cur
+    return np.array(points), np.array(faces, dtype=np.int64)
+
+
 def scene_size(scene: Scene) -> tuple[np.ndarray, float]:
     """Centre and radius of everything but the planes (and the eye)."""
     points = [np.asarray(scene.camera.eye, float)]
@@ -351,8 +386,8 @@ def plan_scene(scene: Scene, tessellation: int = TESSELLATION) -> Plan:
             n = n / np.linalg.norm(n)
             # centred where the scene's centre projects onto the plane
             foot = centre - np.dot(centre - np.asarray(s.point, float), n) * n
-            shapes.append({"type": "rectangle", "point": [float(x) for x in foot],
-                           "normal": [float(x) for x in n], "half_size": extent, "material": mid})
+            v, f = plane_rings(foot, n, radius, extent)
+            add_triangles(obj, v, f)
         elif isinstance(s, Cone):
             r0, r1 = float(s.base_radius), float(s.apex_radius)
             h = float(np.linalg.norm(np.asarray(s.apex, float) - s.base))
@@ -411,15 +446,3 @@ def plan_scene(scene: Scene, tessellation: int = TESSELLATION) -> Plan:
         materials=materials, lights=lights, shapes=shapes, meshes=meshes,
         background=background if np.any(background != 0.0) else None, notes=notes,
     )
-
-
-def rectangle_frame(point, normal, half_size) -> np.ndarray:
-    """4x4 matrix taking Mitsuba's rectangle ([-1,1]^2 in XY, normal +Z) to the plane's square."""
-    n = np.asarray(normal, float)
-    helper = np.eye(3)[int(np.argmin(np.abs(n)))]
-    u = np.cross(helper, n)
-    u /= np.linalg.norm(u)
-    v = np.cross(n, u)  # u x v = n: the rectangle's +Z goes to n
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = u * half_size, v * half_size, n, np.asarray(point, float)
-    return m

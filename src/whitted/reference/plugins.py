@@ -22,10 +22,14 @@ defines and registers them for the current variant.
     one kernel and depth 8 or 16 compiles as fast as depth 2.  In scalar
     variants ``sample`` runs once per ray with an explicit stack.
 
+    The shading frame follows the rendering contract ("N is the unit normal
+    turned to face the ray"): an interpolated normal is turned by the
+    geometric normal, and replaced by it where it leans away from the ray,
+    as in the project's tracer (Mitsuba would trust the interpolated normal
+    alone; that differs where a ray grazes a smooth patch from behind).
+
     ``model = "classic"`` reproduces the project's classic (lecture Phong)
-    model exactly: the shading frame is the project's (the shading normal
-    turned to face the ray, the geometric one where the interpolated normal
-    leans away), point lights have no 1/r^2 falloff unless their id is
+    model exactly: point lights have no 1/r^2 falloff unless their id is
     listed in ``falloff``, and the ambient term ``ka C (A + sum A_L)`` is
     added with ``ambient`` = A + sum A_L.  ``shadows = false`` switches the
     feelers off (the lecture's "local" stage); ``min_weight`` stops child
@@ -345,14 +349,18 @@ def register(mi) -> None:
                 out.append((em, positional, falloff))
             return out
 
-        def _facing_frame(self, si, d):
-            """The project's classic shading frame: normals turned to face the ray."""
+        def _project_frame(self, si, d):
+            """The contract's shading normal: the interpolated normal, turned
+            to face the ray by the geometric normal, and the geometric normal
+            where the turned one leans away from the ray (what the project's
+            tracer does).  Turned back to the outward side, so that the
+            BSDFs still tell entering from leaving."""
             entering = dr.dot(si.n, d) < 0.0
             sign = dr.select(entering, 1.0, -1.0)
             n_geom = si.n * sign
             n_shade = si.sh_frame.n * sign
             n_shade = dr.select(dr.dot(n_shade, d) >= 0.0, n_geom, n_shade)
-            si.sh_frame = mi.Frame3f(n_shade)
+            si.sh_frame = mi.Frame3f(n_shade * sign)
             si.wi = si.to_local(-d)
 
         def shade(self, scene, si, ray, active, children: bool):
@@ -367,8 +375,7 @@ def register(mi) -> None:
             if not jit and not hit:
                 return color, []
             bsdf = si.bsdf(ray)
-            if self.model == "classic":
-                self._facing_frame(si, ray.d)
+            self._project_frame(si, ray.d)
             ctx = mi.BSDFContext()
             for em, positional, falloff in self._lights(scene):
                 ds, radiance = em.sample_direction(si, mi.Point2f(0.5), hit)

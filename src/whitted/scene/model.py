@@ -91,6 +91,7 @@ class PointLight:
     intensity: RGB
     ambient: RGB = field(default_factory=lambda: np.zeros(3))  # per-light ambient A_L (classic)
     falloff: bool = False  # classic model only: divide by r^2 when the scene asks for it
+    radius: float = 0.0  # > 0: a spherical light, for soft shadows (see whitted.trace.shadows)
     name: str = "light"
 
 
@@ -270,6 +271,13 @@ class RenderSettings:
     sphere_test: Literal["quadratic", "geometric"] = "quadratic"
     polygon_test: Literal["crossing", "angle_sum"] = "crossing"
     accel: str = "none"  # how the first hit is found: see whitted.accel
+    # lecture "Soft Shadows" (see whitted.trace.shadows): for lights with a radius,
+    # "none" (a hard shadow from the centre), "sampled" (shadow_samples points on
+    # the sphere, a feeler to each) or "fake" (hard shadow with a penumbra ramp)
+    soft_shadows: Literal["none", "sampled", "fake"] = "none"
+    shadow_samples: int = 16
+    shadow_seed: int = 0
+    transparent_shadows: bool = False  # feelers pass transmitting surfaces, attenuated (not physical)
 
 
 @dataclass

@@ -325,11 +325,12 @@ TOP_LEVEL = ("render", "camera", "lights", "materials", "objects")
 RENDER_KEYS = (
     "model", "width", "height", "max_depth", "min_weight", "background",
     "ambient", "stage", "sphere_test", "polygon_test",
+    "soft_shadows", "shadow_samples", "transparent_shadows",
 )
 CAMERA_KEYS = ("eye", "look_at", "up", "fov", "fov_axis")
 
 CLASSIC_ONLY_LIGHT_KEYS = ("ambient", "falloff")
-POINT_LIGHT_KEYS = ("type", "position", "intensity", "name", "ambient", "falloff")
+POINT_LIGHT_KEYS = ("type", "position", "intensity", "name", "ambient", "falloff", "radius")
 DIRECTIONAL_LIGHT_KEYS = ("type", "direction", "intensity", "name", "ambient")
 
 CLASSIC_MATERIAL_KEYS = (
@@ -425,6 +426,9 @@ class _SceneReader:
             polygon_test=t.string(
                 "polygon_test", defaults.polygon_test, choices=("crossing", "angle_sum")
             ),
+            soft_shadows=t.string("soft_shadows", defaults.soft_shadows, choices=("none", "sampled", "fake")),
+            shadow_samples=t.integer("shadow_samples", defaults.shadow_samples, minimum=1),
+            transparent_shadows=t.boolean("transparent_shadows", defaults.transparent_shadows),
         )
 
     def camera(self) -> Camera:
@@ -473,6 +477,7 @@ class _SceneReader:
                 intensity=intensity,
                 ambient=ambient,
                 falloff=t.boolean("falloff", False),
+                radius=t.number("radius", 0.0, minimum=0.0),
                 name=name,
             )
         direction = t.vector("direction", nonzero=True)

@@ -27,6 +27,11 @@ def add_scene_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--aa", default="none", metavar="MODE",
                    help="antialiasing: none, supersample:K[:jitter], corners, adaptive[:THRESHOLD[:DEPTH]]")
     p.add_argument("--seed", type=int, default=0, help="seed of the jittered and sampled modes")
+    p.add_argument("--soft-shadows", choices=("none", "sampled", "fake"),
+                   help="for lights with a radius: points on the sphere with a feeler each, or a faked penumbra")
+    p.add_argument("--shadow-samples", type=int, help="points on a spherical light (sampled soft shadows)")
+    p.add_argument("--transparent-shadows", action="store_true",
+                   help="feelers pass through transmitting surfaces, attenuated by coef_trans (not physical)")
 
 
 def load_with_overrides(args: argparse.Namespace) -> Scene:
@@ -48,9 +53,14 @@ def load_with_overrides(args: argparse.Namespace) -> Scene:
         if not 0.0 <= args.min_weight <= 1.0:
             raise InputError(f"--min-weight must be between 0 and 1, got {args.min_weight}")
         s.min_weight = args.min_weight
-    for name in ("stage", "sphere_test", "polygon_test", "accel"):
+    for name in ("stage", "sphere_test", "polygon_test", "accel", "soft_shadows", "shadow_samples"):
         if getattr(args, name) is not None:
             setattr(s, name, getattr(args, name))
+    if args.shadow_samples is not None and args.shadow_samples < 1:
+        raise InputError(f"--shadow-samples must be 1 or more, got {args.shadow_samples}")
+    if args.transparent_shadows:
+        s.transparent_shadows = True
+    s.shadow_seed = args.seed
     return scene
 
 
@@ -76,7 +86,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     if workers < 1:
         raise InputError(f"--workers must be 1 or more, got {args.workers}")
     scene = load_with_overrides(args)
-    stats = Stats()
+    stats = Stats(compare_feelers=args.stats)
     start = time.perf_counter()
     pattern, radiance = render_samples(scene, aa, stats, progress=sys.stderr.isatty(), workers=workers)
     image = pattern.reduce(radiance)

@@ -89,19 +89,15 @@ class Recorder:
             elif what.startswith("stop_") and values[k]:
                 node.stops[what[5:]] = str(values[k])
 
-    def light(self, index, ids, candidates, reached, blocker, lit, diffuse, specular):
+    def light(self, index, ids, faces, passed, blocker, diffuse, specular):
         if ids is None:
             return
-        cand, lit_rows = set(candidates.tolist()), {r: j for j, r in enumerate(lit.tolist())}
         for k, i in enumerate(ids):
             light = self.scene.lights[index]
-            entry = dict(index=index, name=light.name, faces=k in cand, reached=bool(reached[k]),
-                         blocker=None, diffuse=None, specular=None)
-            if k in cand and blocker[k] >= 0:
+            entry = dict(index=index, name=light.name, faces=bool(faces[k]), passed=float(passed[k]),
+                         blocker=None, diffuse=np.array(diffuse[k]), specular=np.array(specular[k]))
+            if blocker[k] >= 0:
                 entry["blocker"] = self.scene.objects[blocker[k]].name or f"object {blocker[k]}"
-            if k in lit_rows:
-                entry["diffuse"] = np.array(diffuse[lit_rows[k]])
-                entry["specular"] = np.array(specular[lit_rows[k]])
             self.nodes[i].lights.append(entry)
 
 
@@ -174,13 +170,18 @@ def format_explanation(ex: Explanation) -> str:
             lines.append(f"{ind}ambient: {_v(node.ambient)}")
         for entry in node.lights:
             name = f"light {entry['index']} ({entry['name']})"
+            terms = f"diffuse {_v(entry['diffuse'])}, specular {_v(entry['specular'])}"
             if not entry["faces"]:
                 lines.append(f"{ind}{name}: not lit from this side (N.L <= 0, or not a diffuse surface)")
-            elif entry["blocker"] is not None:
+            elif s.stage == "local":
+                lines.append(f"{ind}{name}: no feeler (local tracer): {terms}")
+            elif entry["passed"] <= 0.0:
                 lines.append(f"{ind}{name}: feeler blocked by {entry['blocker']}: shadow")
+            elif entry["blocker"] is None and entry["passed"] >= 1.0:
+                lines.append(f"{ind}{name}: feeler reached the light: {terms}")
             else:
-                how = "feeler reached the light" if s.stage != "local" else "no feeler (local tracer)"
-                lines.append(f"{ind}{name}: {how}: diffuse {_v(entry['diffuse'])}, specular {_v(entry['specular'])}")
+                by = f" (blocked in part by {entry['blocker']})" if entry["blocker"] else ""
+                lines.append(f"{ind}{name}: {100 * entry['passed']:.1f}% of its light gets through{by}: {terms}")
         for kind, why in node.stops.items():
             reason = {"depth": "depth is 0", "weight": f"path weight below min_weight {s.min_weight:g}"}[why]
             lines.append(f"{ind}{kind} ray not traced: {reason}")

@@ -35,13 +35,16 @@ def default_workers() -> int:
 
 
 def _trace_bundle(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    start = time.perf_counter()
     ctx.stats.rays["eye"] += len(origins)
-    return ray_tracer(ctx, origins, directions, ctx.settings.max_depth)
+    colours = ray_tracer(ctx, origins, directions, ctx.settings.max_depth)
+    ctx.stats.busy_seconds += time.perf_counter() - start
+    return colours
 
 
 def _worker_bundle(origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, Stats]:
     ctx = _worker_ctx
-    ctx.stats = Stats()
+    ctx.stats = Stats(compare_feelers=ctx.stats.compare_feelers)
     return _trace_bundle(ctx, origins, directions), ctx.stats
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from whitted.errors import InputError
 from whitted.scene.model import ClassicMaterial, PhysicalMaterial, PointLight, Scene
 from whitted.trace.optics import fresnel_dielectric
-from whitted.trace.shadows import feeler_blocker, toward_light
+from whitted.trace.shadows import feeler, light_points, toward_light
 from whitted.vector import dot
 
 KIND_CODES = {"diffuse": 0, "mirror": 1, "glass": 2}
@@ -114,34 +114,45 @@ def local_color(ctx, hit, use_feelers: bool) -> np.ndarray:
     ctx.record("ambient", hit.ids, computed)
     diffuse_surface = np.ones(n, bool) if model == "classic" else mt.kind[hit.mat] == KIND_CODES["diffuse"]
     for index, light in enumerate(ctx.lights):  # a few lights, not rays
-        L, dist = toward_light(light, hit.q)
-        n_dot_l = dot(hit.n, L)
-        candidates = np.flatnonzero((n_dot_l > 0.0) & diffuse_surface)
-        reached = np.full(n, False)
+        faces = np.zeros(n, bool)
+        passed = np.zeros(n)
         blocker = np.full(n, -1)
-        if use_feelers:
-            # "if (feeler ray from q toward L does not intersect the surface of any object before reaching L)"
-            blocker[candidates] = feeler_blocker(ctx, light, hit.q[candidates], hit.n[candidates])
-            lit = candidates[blocker[candidates] < 0]
-        else:
-            lit = candidates
-        reached[lit] = True
-        I = np.broadcast_to(light.intensity, (len(lit), 3))
-        cos = n_dot_l[lit][:, None]
-        if model == "classic":
-            if isinstance(light, PointLight) and light.falloff:
-                I = I / dist[lit, None] ** 2
-            m = hit.mat[lit]
-            diffuse = mt.kd[m][:, None] * C[lit] * I * cos
-            R = 2.0 * cos * hit.n[lit] - L[lit]
-            r_dot_v = np.maximum(0.0, dot(R, hit.v[lit]))
-            specular = mt.ks[m][:, None] * I * (r_dot_v ** mt.shininess[m])[:, None]
-        else:
-            falloff = 1.0 / dist[lit] ** 2 if isinstance(light, PointLight) else np.ones(len(lit))
-            diffuse = C[lit] / np.pi * I * cos * falloff[:, None]
-            specular = np.zeros_like(diffuse)
-        computed[lit] += diffuse + specular
-        ctx.record_light(index, hit.ids, candidates, reached, blocker, lit, diffuse, specular)
+        diffuse = np.zeros((n, 3))
+        specular = np.zeros((n, 3))
+        # a light is one point, or many on its sphere for sampled soft shadows
+        points = light_points(light, ctx.settings, model)
+        for position, emitter_normal, weight in points:
+            L, dist = toward_light(light, position, hit.q)
+            n_dot_l = dot(hit.n, L)
+            candidates = np.flatnonzero((n_dot_l > 0.0) & diffuse_surface)
+            faces[candidates] = True
+            share = np.ones(len(candidates))
+            if use_feelers:
+                # "if (feeler ray from q toward L does not intersect the surface of any object before reaching L)"
+                share, blocked_by = feeler(ctx, light, position, hit.q[candidates], hit.n[candidates])
+                blocker[candidates] = np.where(blocker[candidates] < 0, blocked_by, blocker[candidates])
+            lit, share = candidates[share > 0.0], share[share > 0.0]
+            passed[lit] += share / len(points)
+            I = np.broadcast_to(light.intensity, (len(lit), 3)) * (weight * share)[:, None]
+            cos = n_dot_l[lit][:, None]
+            if model == "classic":
+                if isinstance(light, PointLight) and light.falloff:
+                    I = I / dist[lit, None] ** 2
+                m = hit.mat[lit]
+                d_term = mt.kd[m][:, None] * C[lit] * I * cos
+                R = 2.0 * cos * hit.n[lit] - L[lit]
+                r_dot_v = np.maximum(0.0, dot(R, hit.v[lit]))
+                s_term = mt.ks[m][:, None] * I * (r_dot_v ** mt.shininess[m])[:, None]
+            else:
+                falloff = 1.0 / dist[lit] ** 2 if position is not None else np.ones(len(lit))
+                if emitter_normal is not None:  # a patch of a spherical light: cosine at the emitter
+                    falloff = falloff * np.maximum(0.0, -dot(L[lit], emitter_normal[None, :]))
+                d_term = C[lit] / np.pi * I * cos * falloff[:, None]
+                s_term = np.zeros_like(d_term)
+            diffuse[lit] += d_term
+            specular[lit] += s_term
+        computed += diffuse + specular
+        ctx.record_light(index, hit.ids, faces, passed, blocker, diffuse, specular)
     return computed
 
 

@@ -1,9 +1,39 @@
-"""Shadow feelers (lecture: "Going Global: Shadows").
+"""Shadow feelers and soft shadows (lecture: "Going Global: Shadows" and
+"Soft Shadows").
 
 "If a ray through a pixel intersects a surface and then sends a feeler ray
 towards each light source and these intersect an object's surface prior to
 reaching the light, then the original point of intersection is in the shadow
 of the object struck by the feeler ray."
+
+A feeler asks only whether *anything* lies between the point and the light,
+so it uses the intersector's any-hit query, which may stop at the first
+blocker found ("we can stop looking for closer objects' intersections").
+
+Soft shadows, for point lights with a ``radius`` (``settings.soft_shadows``):
+
+* ``sampled``, the brute-force method: the light is represented by
+  ``shadow_samples`` points on its sphere (stratified in height and angle,
+  jittered with ``shadow_seed``; the same points for every shading point), each
+  a light with its share of the intensity and a feeler of its own.  Classic
+  model: each point has intensity I_L / N.  Physical model: each point is a
+  patch of a sphere of radiance I / (pi r^2), radiant intensity
+  4 I / N * cos(angle from its outward normal), so the points add up to
+  Mitsuba's spherical area light (and to the point light when the whole
+  sphere is in view).
+* ``fake``: the hard shadow of the centre point, made lighter toward its edge.
+  A feeler blocked by an object at distance t_b from the point (the light at
+  distance D) lies inside a penumbra of width w = r t_b / (D - t_b) (similar
+  triangles).  The blocking primitive tells how far inside its silhouette the
+  feeler passed (``edge_distance``: the radius minus the closest approach to
+  the centre for a sphere, the distance to the nearest edge for polygons,
+  triangles and box faces, to the rim or side for cones); the light let
+  through is 1 - min(1, edge distance / w): 0 deep in the shadow, 1 at its edge.
+
+``transparent_shadows`` (off by default, not physical): a feeler passes
+through surfaces that transmit light, its light multiplied by their
+``coef_trans`` (classic) or let through whole by glass (physical), and is
+stopped only by opaque ones.
 """
 
 from __future__ import annotations
@@ -12,14 +42,47 @@ import numpy as np
 
 from whitted.scene.model import DirectionalLight, Light, PointLight
 from whitted.trace.optics import SHADOW_EPSILON, offset_origin
-from whitted.vector import norm
+from whitted.trace.stats import Stats
+from whitted.vector import dot, norm
+
+MAX_TRANSPARENT_SURFACES = 32  # surfaces a transparent-shadow feeler may cross
 
 
-def toward_light(light: Light, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors L from each point q (n, 3) to the light, and the distances
-    (inf for a directional light)."""
-    if isinstance(light, PointLight):
-        to_light = light.position[None, :] - q
+def light_points(light: Light, settings, model: str) -> list[tuple[np.ndarray | None, np.ndarray | None, float]]:
+    """The points a light is represented by: (position, outward normal,
+    weight) each; a point light without radius (or soft shadows off, or
+    fake) is its centre, weight 1; a directional light has no position."""
+    if isinstance(light, DirectionalLight):
+        return [(None, None, 1.0)]
+    if light.radius <= 0.0 or settings.soft_shadows != "sampled":
+        return [(light.position, None, 1.0)]
+    normals = stratified_sphere(settings.shadow_samples, settings.shadow_seed)
+    n = len(normals)
+    weight = 1.0 / n if model == "classic" else 4.0 / n  # physical: times cos from the normal
+    return [(light.position + light.radius * nk, nk if model == "physical" else None, weight) for nk in normals]
+
+
+def stratified_sphere(n: int, seed: int) -> np.ndarray:
+    """n unit vectors spread evenly over the sphere: strata of equal area in
+    height (z uniform gives uniform area) and angle, jittered within each."""
+    rows = max(1, int(round(np.sqrt(n / 2))))
+    counts = np.full(rows, n // rows)
+    counts[: n - counts.sum()] += 1
+    rng = np.random.default_rng(seed)
+    out = []
+    for i, c in enumerate(counts):  # a handful of strata, not rays
+        z = -1.0 + 2.0 * (i + rng.random(c)) / rows
+        phi = 2.0 * np.pi * (np.arange(c) + rng.random(c)) / c
+        s = np.sqrt(np.maximum(0.0, 1.0 - z**2))
+        out.append(np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1))
+    return np.concatenate(out)
+
+
+def toward_light(light: Light, position: np.ndarray | None, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors L from each point q (n, 3) to the light (or to one of its
+    points), and the distances (inf for a directional light)."""
+    if position is not None:
+        to_light = position[None, :] - q
         dist = norm(to_light)
         return to_light / dist[:, None], dist
     assert isinstance(light, DirectionalLight)
@@ -27,13 +90,82 @@ def toward_light(light: Light, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.broadcast_to(direction, q.shape), np.full(len(q), np.inf)
 
 
-def feeler_blocker(ctx, light: Light, q: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """Cast a feeler from each q (off the surface on the side of the facing
-    normal n) toward the light.  Returns the object that blocks it before it
-    reaches the light, or -1 where the light is reached."""
+def feeler(ctx, light: Light, position, q: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cast feelers from each q (off the surface on the side of the facing
+    normal n) toward the light point.  Returns the share of its light that
+    gets through (1 reached, 0 blocked, between for fake soft shadows and
+    transparent shadows) and the object that blocked it (-1: none)."""
     origins = offset_origin(q, n)
-    directions, dist = toward_light(light, origins)
+    directions, dist = toward_light(light, position, origins)
     t_max = dist * (1.0 - SHADOW_EPSILON)
     ctx.stats.rays["shadow"] += len(q)
+    s = ctx.settings
+    if s.transparent_shadows:
+        return _transparent_feeler(ctx, origins, directions, t_max)
+    if s.soft_shadows == "fake" and isinstance(light, PointLight) and light.radius > 0.0:
+        return _fake_soft_feeler(ctx, light, origins, directions, t_max)
+    stats = ctx.stats
+    before = sum(stats.tests.values())
+    with stats.intersecting():
+        blocker = ctx.intersector.any_hit(origins, directions, t_max, stats)
+    stats.feeler_tests += sum(stats.tests.values()) - before
+    if stats.compare_feelers:  # what closest-hit feelers would have cost (--stats)
+        closest = Stats()
+        ctx.intersector.first_hit(origins, directions, closest)
+        stats.closest_feeler_tests += sum(closest.tests.values())
+    return (blocker < 0).astype(np.float64), blocker
+
+
+def _fake_soft_feeler(ctx, light, origins, directions, t_max):
+    """The fake soft shadow: the blocker's edge distance against the penumbra width."""
     with ctx.stats.intersecting():
-        return ctx.intersector.any_hit(origins, directions, t_max, ctx.stats)
+        hits = ctx.intersector.first_hit(origins, directions, ctx.stats)
+    blocked = np.flatnonzero(hits.t < t_max)
+    passed = np.ones(len(origins))
+    edge = np.zeros(len(blocked))
+    t_b = hits.t[blocked]
+    points = origins[blocked] + t_b[:, None] * directions[blocked]
+    for g, group in enumerate(ctx.groups):  # one call per kind of shape
+        sel = np.flatnonzero(hits.group[blocked] == g)
+        if len(sel):
+            edge[sel] = group.edge_distance(points[sel], directions[blocked][sel], hits.prim[blocked][sel])
+    dist_to_light = t_max[blocked] / (1.0 - SHADOW_EPSILON)
+    width = light.radius * t_b / np.maximum(dist_to_light - t_b, 1e-12)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        passed[blocked] = 1.0 - np.minimum(1.0, np.where(width > 0, edge / width, np.inf))
+    blocker = np.full(len(origins), -1)
+    blocker[blocked] = hits.obj[blocked]
+    return passed, blocker
+
+
+def _transparent_feeler(ctx, origins, directions, t_max):
+    """Transparent shadows: walk each feeler through the surfaces it meets,
+    multiplying by their transmission, until it reaches the light or meets an
+    opaque surface."""
+    mt = ctx.materials
+    passed = np.ones(len(origins))
+    blocker = np.full(len(origins), -1)
+    live = np.arange(len(origins))
+    o, remaining = origins.copy(), t_max.copy()
+    for _ in range(MAX_TRANSPARENT_SURFACES):  # surfaces crossed, not rays
+        if len(live) == 0:
+            break
+        with ctx.stats.intersecting():
+            hits = ctx.intersector.first_hit(o[live], directions[live], ctx.stats)
+        crossed = hits.t < remaining[live]
+        live, t, obj = live[crossed], hits.t[crossed], hits.obj[crossed]
+        mat = ctx.material_of_object[obj]
+        if ctx.model == "classic":
+            through = mt.coef_trans[mat]
+        else:
+            through = np.where(mt.kind[mat] == 2, 1.0, 0.0)  # glass lets the feeler through
+        passed[live] *= through
+        opaque = through <= 0.0
+        blocker[live[opaque]] = obj[opaque]
+        keep = ~opaque
+        live, t = live[keep], t[keep]
+        # continue just beyond the surface
+        q = o[live] + t[:, None] * directions[live]
+        o[live] = offset_origin(q, directions[live])
+        remaining[live] -= norm(o[live] - (q - t[:, None] * directions[live]))
+    return passed, blocker

@@ -20,8 +20,12 @@ class Stats:
     tests: Counter = field(default_factory=Counter)  # ray-primitive tests by primitive kind
     events: Counter = field(default_factory=Counter)  # cut-offs: depth, weight, total internal reflection
     eye_hits: int = 0  # eye rays that hit something (the SPD benchmark counts them)
-    intersect_seconds: float = 0.0
-    total_seconds: float = 0.0
+    feeler_tests: int = 0  # tests made by any-hit shadow feelers
+    compare_feelers: bool = False  # also count what closest-hit feelers would cost (slower)
+    closest_feeler_tests: int = 0
+    intersect_seconds: float = 0.0  # summed over worker processes
+    busy_seconds: float = 0.0  # time tracing, summed over worker processes
+    total_seconds: float = 0.0  # wall-clock time of the render
 
     @contextmanager
     def intersecting(self):
@@ -37,7 +41,10 @@ class Stats:
         self.tests.update(other.tests)
         self.events.update(other.events)
         self.eye_hits += other.eye_hits
+        self.feeler_tests += other.feeler_tests
+        self.closest_feeler_tests += other.closest_feeler_tests
         self.intersect_seconds += other.intersect_seconds
+        self.busy_seconds += other.busy_seconds
         self.total_seconds += other.total_seconds
 
     def as_dict(self) -> dict:
@@ -46,7 +53,10 @@ class Stats:
             "intersection_tests": {k: int(v) for k, v in sorted(self.tests.items())},
             "events": {k: int(v) for k, v in sorted(self.events.items())},
             "eye_hits": self.eye_hits,
+            "feeler_tests": self.feeler_tests,
+            "closest_feeler_tests": self.closest_feeler_tests if self.compare_feelers else None,
             "intersect_seconds": self.intersect_seconds,
+            "busy_seconds": self.busy_seconds,
             "total_seconds": self.total_seconds,
         }
 
@@ -64,14 +74,20 @@ class Stats:
         for k, v in sorted(self.tests.items()):
             lines.append(f"  {k:<12} {v:>12,}")
         lines.append(f"  {'total':<12} {tests:>12,}" + (f"   ({tests / total_rays:.1f} per ray)" if total_rays else ""))
+        if self.compare_feelers and self.closest_feeler_tests:
+            saved = 1.0 - self.feeler_tests / self.closest_feeler_tests
+            lines.append(f"shadow feelers: {self.feeler_tests:,} tests stopping at the first blocker, "
+                         f"{self.closest_feeler_tests:,} to find the closest ({100 * saved:.1f}% saved)")
         if self.events:
             lines.append("recursion stopped:")
             for k, v in sorted(self.events.items()):
                 lines.append(f"  {k:<24} {v:>12,}")
-        share = self.intersect_seconds / self.total_seconds if self.total_seconds else 0.0
+        busy = self.busy_seconds or self.total_seconds
+        share = self.intersect_seconds / busy if busy else 0.0
         lines.append(
-            f"time: {self.total_seconds:.3f} s total, {self.intersect_seconds:.3f} s in intersections "
-            f"({100 * share:.1f}%), {self.total_seconds - self.intersect_seconds:.3f} s in shading and the rest"
+            f"time: {self.total_seconds:.3f} s wall clock; of {busy:.3f} s spent tracing (all workers), "
+            f"{self.intersect_seconds:.3f} s in intersection tests ({100 * share:.1f}%), "
+            f"{busy - self.intersect_seconds:.3f} s in shading and the rest"
         )
         if self.total_seconds:
             lines.append(f"rays per second: {total_rays / self.total_seconds:,.0f}")

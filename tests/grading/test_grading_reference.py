@@ -1,0 +1,95 @@
+"""`whitted reference` renders with the project's tracer; `diff` then grades the tracer's own
+known-good variants PASS and its known bugs FAIL, naming the symptom."""
+
+import dataclasses
+import re
+
+import numpy as np
+import pytest
+
+from grading_synthetic import run_command
+from whitted.grading.compare import compare_files
+from whitted.grading.thresholds import DEFAULTS, load_thresholds
+from whitted.image_io import read_image, srgb_encode, write_image
+from whitted.scene.load import load_scene
+from whitted.trace.render import render
+
+
+@pytest.fixture
+def small_scene(reference_scenes, tmp_path):
+    """The bundled shadow scene at 64x48, written as a scene file."""
+    text = (reference_scenes / "shadows.toml").read_text()
+    text = re.sub(r"(?m)^width = \d+", "width = 64", text)
+    text = re.sub(r"(?m)^height = \d+", "height = 48", text)
+    path = tmp_path / "shadows.toml"
+    path.write_text(text)
+    return path
+
+
+def test_reference_writes_exr_and_thresholds(small_scene, tmp_path, capsys):
+    out = tmp_path / "refs"
+    assert run_command(["reference", str(small_scene), "-o", str(out)]) == 0
+    assert "shadows.exr  64x48" in capsys.readouterr().out
+    image = read_image(out / "shadows.exr")
+    np.testing.assert_allclose(image, render(load_scene(small_scene)), rtol=1e-6, atol=1e-7)  # float32
+    thresholds = load_thresholds(out / "shadows.thresholds.toml")
+    assert dataclasses.replace(thresholds, source="defaults") == DEFAULTS
+
+    # A calibrated threshold file is kept, unless asked.
+    (out / "shadows.thresholds.toml").write_text("ratio_warn = 0.01\n")
+    assert run_command(["reference", str(small_scene), "-o", str(out)]) == 0
+    assert "(kept)" in capsys.readouterr().out
+    assert load_thresholds(out / "shadows.thresholds.toml").ratio_warn == 0.01
+    assert run_command(["reference", str(small_scene), "-o", str(out), "--reset-thresholds"]) == 0
+    assert load_thresholds(out / "shadows.thresholds.toml").ratio_warn == DEFAULTS.ratio_warn
+
+
+def test_reference_input_errors(tmp_path, small_scene, capsys):
+    assert run_command(["reference", str(tmp_path / "nope.toml"), "-o", str(tmp_path)]) == 2
+    assert "no such scene file" in capsys.readouterr().err
+    twin = tmp_path / "other"
+    twin.mkdir()
+    (twin / "shadows.toml").write_text(small_scene.read_text())
+    assert run_command(["reference", str(small_scene), str(twin / "shadows.toml"), "-o", str(tmp_path / "r")]) == 2
+    assert "both write shadows.exr" in capsys.readouterr().err
+
+
+def rendered(path, change=None):
+    scene = load_scene(path)
+    if change:
+        change(scene)
+    return render(scene)
+
+
+def test_calibration_on_the_tracer(small_scene, tmp_path):
+    ref = tmp_path / "ref.exr"
+    write_image(ref, rendered(small_scene))
+    image = read_image(ref)
+
+    def verdict(test, name="test.exr"):
+        write_image(tmp_path / name, test)
+        result = compare_files(tmp_path / name, ref)
+        return result.verdict, result.reason
+
+    def brighter(scene):
+        for light in scene.lights:
+            light.intensity = light.intensity * 1.1
+
+    def no_shadows(scene):
+        scene.settings.stage = "local"
+
+    # known-good variants
+    assert verdict(image)[0] == "PASS"
+    assert verdict(image, "round_trip.png")[0] == "PASS"  # 8-bit sRGB
+    assert verdict(image.astype(np.float32).astype(np.float64) * (1 + 1e-6))[0] == "PASS"
+    # known bugs, each with its symptom named
+    v, why = verdict(image * np.pi)
+    assert v == "FAIL" and "missing 1/pi" in why
+    v, why = verdict(srgb_encode(image))
+    assert v == "FAIL" and "gamma-encoded twice" in why
+    v, why = verdict(image[::-1])
+    assert v == "FAIL" and "upside down" in why
+    v, why = verdict(rendered(small_scene, brighter))
+    assert v == "FAIL" and re.search(r"too bright \(brightness ratio 1\.0[5-9]\d\)", why), why  # ambient is not scaled
+    v, why = verdict(rendered(small_scene, no_shadows))
+    assert v == "FAIL" and "a region of" in why and "missing shadow" in why, why
