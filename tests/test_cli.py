@@ -36,7 +36,7 @@ def test_overrides_and_stats(tmp_path, capsys):
                  "--sphere-test", "geometric", "--stage", "shadows"]) == 0
     text = capsys.readouterr().out
     assert "max_depth 0" in text and "stage shadows" in text
-    for word in ("eye", "shadow", "reflected", "transmitted", "in intersections", "rays per second"):
+    for word in ("eye", "shadow", "reflected", "transmitted", "in intersection tests", "rays per second"):
         assert word in text
     assert "  eye                   768" in text
 

@@ -35,9 +35,6 @@ class MonteCarlo:
     variance: str | None = None
     spp: int = 1
 
-    def given(self) -> bool:
-        return bool(self.runs) or self.variance is not None
-
 
 @dataclass
 class Result:
@@ -64,13 +61,7 @@ def measure(test: np.ndarray, ref: np.ndarray, t: Thresholds, welch: dict | None
     """Every metric of two checked linear images, and the display pictures."""
     test_enc, ref_enc = metrics.encode(test), metrics.encode(ref)
     smooth = t.welch_tile if welch is not None else 1  # Monte Carlo: fit and flip-check tile averages
-    if smooth > 1:
-        from scipy import ndimage
-
-        blur = lambda im: ndimage.uniform_filter(im, size=(smooth, smooth, 1), mode="reflect")  # noqa: E731
-        orientation = metrics.orientation_errors(blur(test_enc), blur(ref_enc))
-    else:
-        orientation = metrics.orientation_errors(test_enc, ref_enc)
+    orientation = metrics.orientation_errors(metrics.box_blur(test_enc, smooth), metrics.box_blur(ref_enc, smooth))
     flipped = flipped_view(orientation, t)
     if flipped:  # measure the rest against the flipped reference: is the flip the only bug?
         ref, ref_enc = FLIPS[flipped](ref), FLIPS[flipped](ref_enc)
@@ -103,6 +94,11 @@ def measure(test: np.ndarray, ref: np.ndarray, t: Thresholds, welch: dict | None
         "psnr": metrics.psnr(test_enc, ref_enc),
         "welch": welch,
     }
+    return numbers, pictures(test_enc, ref_enc, strict, tolerant, flip_map, welch)
+
+
+def pictures(test_enc, ref_enc, strict, tolerant, flip_map, welch) -> dict:
+    """The report's display images (H, W, 3) in [0, 1], by name."""
     grey = 0.2 + 0.5 * ref_enc.mean(axis=2, keepdims=True) * np.ones(3)
     mask = grey.copy()
     mask[strict & ~tolerant] = (1.0, 0.85, 0.0)  # bad only without the shift tolerance: yellow
@@ -122,10 +118,10 @@ def measure(test: np.ndarray, ref: np.ndarray, t: Thresholds, welch: dict | None
         h, w = rejected.shape
         tiles[:h, :w][rejected] = 0.5 * tiles[:h, :w][rejected] + 0.5 * np.array([0.9, 0.05, 0.05])
         images["welch_tiles"] = tiles
-    return numbers, images
+    return images
 
 
-def _estimate(image: np.ndarray, path: str, side: MonteCarlo, role: str) -> Estimate | None:
+def _estimate(image: np.ndarray, side: MonteCarlo, role: str) -> Estimate | None:
     """The Monte Carlo estimate of one side, with each extra file checked like the image."""
     if side.runs and side.variance:
         raise HardError(f"give the {role} side either seeded renders or a variance image, not both")
@@ -165,8 +161,8 @@ def compare_files(
     result = Result(str(test_path), str(ref_path), t, hard_fail("not compared"))
     try:
         test, ref = load_pair(test_path, ref_path)
-        test_est = _estimate(test, str(test_path), test_mc, "test")
-        ref_est = _estimate(ref, str(ref_path), ref_mc, "reference")
+        test_est = _estimate(test, test_mc, "test")
+        ref_est = _estimate(ref, ref_mc, "reference")
         welch = None
         if test_est is not None and ref_est is not None:
             test, ref = test_est.mean, ref_est.mean

@@ -29,6 +29,13 @@ def encode(linear: np.ndarray) -> np.ndarray:
     return srgb_encode(linear)
 
 
+def box_blur(image: np.ndarray, size: int) -> np.ndarray:
+    """Each pixel the mean of its size x size neighbourhood (for Monte Carlo noise); size 1: as is."""
+    if size <= 1:
+        return image
+    return ndimage.uniform_filter(image, size=(size, size, 1), mode="reflect")
+
+
 # ---------------------------------------------------------------- bad pixels
 
 
@@ -163,9 +170,7 @@ def fit_exponent(test: np.ndarray, ref: np.ndarray, smooth: int = 1) -> dict | N
     two trimmed refits drop outliers such as a missing shadow.  ``smooth`` > 1
     box-filters both images first (for Monte Carlo noise).
     """
-    if smooth > 1:
-        test = ndimage.uniform_filter(test, size=(smooth, smooth, 1), mode="reflect")
-        ref = ndimage.uniform_filter(ref, size=(smooth, smooth, 1), mode="reflect")
+    test, ref = box_blur(test, smooth), box_blur(ref, smooth)
     ref_enc, test_enc = encode(ref), encode(test)
     local_range = ndimage.maximum_filter(ref_enc, size=(3, 3, 1)) - ndimage.minimum_filter(ref_enc, size=(3, 3, 1))
     mask = (
