@@ -127,20 +127,21 @@ class PrimitiveTable:
         if len(rays) == 0:
             return t
         if len(self.groups) == 1:
-            parts = [(0, slice(None))]
+            parts = [(0, None)]  # all pairs in the one group
         else:
             g_of = self.group_of[gids]
             parts = [(g, np.flatnonzero(g_of == g)) for g in np.unique(g_of)]
-        for g, sel in parts:
+        for g, pos in parts:
             group = self.groups[g]
-            r = rays[sel]
-            for start in range(0, len(r), PAIRS_PER_CHUNK):  # chunks of pairs, bounded memory
-                part = slice(start, start + PAIRS_PER_CHUNK)
-                idx = np.arange(len(t))[sel][part] if not isinstance(sel, slice) else part
-                t[idx] = group.hit_distance(origins[r[part]], directions[r[part]],
-                                            gids[sel][part] - self.offsets[g], t_min)
+            m = len(rays) if pos is None else len(pos)
+            for start in range(0, m, PAIRS_PER_CHUNK):  # chunks of pairs: bounded memory
+                p = slice(start, min(m, start + PAIRS_PER_CHUNK))
+                if pos is not None:
+                    p = pos[p]
+                r = rays[p]
+                t[p] = group.hit_distance(origins[r], directions[r], gids[p] - self.offsets[g], t_min)
             if stats is not None:
-                stats.tests[group.kind] += len(r)
+                stats.tests[group.kind] += m
         return t
 
     def hits(self, nearest: "Nearest") -> Hits:

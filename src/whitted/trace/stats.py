@@ -26,6 +26,13 @@ class Stats:
     intersect_seconds: float = 0.0  # summed over worker processes
     busy_seconds: float = 0.0  # time tracing, summed over worker processes
     total_seconds: float = 0.0  # wall-clock time of the render
+    # the acceleration structure (whitted.accel): its name, build time and size, and
+    # its traversal counters: "bounding volume tests", "nodes visited", "cells
+    # visited", "empty cells", "cache tests", "cache hits"
+    accel: str = ""
+    build_seconds: float = 0.0
+    accel_bytes: int = 0
+    traversal: Counter = field(default_factory=Counter)
 
     @contextmanager
     def intersecting(self):
@@ -35,6 +42,10 @@ class Stats:
             yield
         finally:
             self.intersect_seconds += time.perf_counter() - start
+
+    def note_structure(self, name: str, build_seconds: float, nbytes: int) -> None:
+        """Record which acceleration structure traced the rays, its build time and size."""
+        self.accel, self.build_seconds, self.accel_bytes = name, build_seconds, nbytes
 
     def merge(self, other: "Stats") -> None:
         self.rays.update(other.rays)
@@ -46,6 +57,10 @@ class Stats:
         self.intersect_seconds += other.intersect_seconds
         self.busy_seconds += other.busy_seconds
         self.total_seconds += other.total_seconds
+        self.traversal.update(other.traversal)
+        self.accel = self.accel or other.accel
+        self.build_seconds = max(self.build_seconds, other.build_seconds)
+        self.accel_bytes = max(self.accel_bytes, other.accel_bytes)
 
     def as_dict(self) -> dict:
         return {
@@ -58,6 +73,10 @@ class Stats:
             "intersect_seconds": self.intersect_seconds,
             "busy_seconds": self.busy_seconds,
             "total_seconds": self.total_seconds,
+            "accel": self.accel,
+            "build_seconds": self.build_seconds,
+            "accel_bytes": self.accel_bytes,
+            "traversal": {k: int(v) for k, v in sorted(self.traversal.items())},
         }
 
     def report(self) -> str:
@@ -78,6 +97,16 @@ class Stats:
             saved = 1.0 - self.feeler_tests / self.closest_feeler_tests
             lines.append(f"shadow feelers: {self.feeler_tests:,} tests stopping at the first blocker, "
                          f"{self.closest_feeler_tests:,} to find the closest ({100 * saved:.1f}% saved)")
+        if self.accel:
+            lines.append(f"acceleration structure: {self.accel}, built in {self.build_seconds:.3f} s, "
+                         f"{self.accel_bytes / 2**20:.2f} MiB")
+            per = (lambda v: f"   ({v / total_rays:.2f} per ray)") if total_rays else (lambda v: "")
+            lines.append(f"  {'object tests':<24} {tests:>12,}" + per(tests))
+            for k in ("bounding volume tests", "nodes visited", "cells visited", "empty cells",
+                      "cache tests", "cache hits"):
+                if k in self.traversal:
+                    lines.append(f"  {k:<24} {self.traversal[k]:>12,}" + per(self.traversal[k]))
+            lines.append(f"  {'trace time':<24} {self.intersect_seconds:>12.3f} s in intersections")
         if self.events:
             lines.append("recursion stopped:")
             for k, v in sorted(self.events.items()):

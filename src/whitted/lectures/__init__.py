@@ -1,0 +1,1 @@
+"""Walkthrough material: pictures of the lecture's steps, made by the tracer."""

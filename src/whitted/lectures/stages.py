@@ -1,0 +1,96 @@
+"""``whitted stages``: a contact sheet of the lecture's progression.
+
+One tile per step, each rendered by the tracer with one setting changed:
+the local tracer, shadow feelers, recursion to depth 1, 2, ... N, each
+antialiasing mode, and soft shadows (sampled and fake).  Under each tile:
+the step, the rays traced per pixel and the time it took.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from whitted.sampling import Antialiasing, parse_aa
+from whitted.scene.model import PointLight, Scene
+from whitted.trace.render import render
+from whitted.trace.stats import RAY_KINDS, Stats
+
+
+@dataclass
+class Step:
+    label: str
+    settings: dict
+    aa: Antialiasing
+    light_radius: bool = False  # give point lights a radius (soft shadows)
+
+
+def lecture_steps(scene: Scene, max_depth: int) -> list[Step]:
+    none = Antialiasing()
+    steps = [Step("local (no shadows)", dict(stage="local"), none),
+             Step("shadow feelers", dict(stage="shadows"), none)]
+    steps += [Step(f"recursive, depth {d}", dict(stage="full", max_depth=d), none) for d in range(1, max_depth + 1)]
+    full = dict(stage="full", max_depth=max_depth)
+    steps += [Step(f"aa {mode}", full, parse_aa(mode)) for mode in ("supersample:2", "corners", "adaptive:0.1:2")]
+    steps += [Step("soft shadows: 16 points", dict(full, soft_shadows="sampled", shadow_samples=16), none, True),
+              Step("soft shadows: fake", dict(full, soft_shadows="fake"), none, True)]
+    return steps
+
+
+def scene_size(scene: Scene) -> float:
+    """A length typical of the scene: the distance from the eye to what it looks at."""
+    return float(np.linalg.norm(scene.camera.look_at - scene.camera.eye))
+
+
+def render_step(scene: Scene, step: Step) -> tuple[np.ndarray, float, float]:
+    """(image, rays per pixel, seconds) of one step."""
+    s = copy.deepcopy(scene)
+    for k, v in step.settings.items():
+        setattr(s.settings, k, v)
+    if step.light_radius:
+        for light in s.lights:
+            if isinstance(light, PointLight) and light.radius == 0.0:
+                light.radius = 0.05 * scene_size(scene)
+    stats = Stats()
+    start = time.perf_counter()
+    image = render(s, aa=step.aa, stats=stats)
+    seconds = time.perf_counter() - start
+    rays = sum(stats.rays.get(k, 0) for k in RAY_KINDS)
+    return image, rays / (s.settings.width * s.settings.height), seconds
+
+
+def contact_sheet(tiles: list[tuple[np.ndarray, str, str]], columns: int = 4) -> np.ndarray:
+    """Tiles (linear image, label, caption) in a grid, with the two lines of
+    text under each; returns 8-bit sRGB pixels."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    from whitted.image_io import to_png_bytes
+
+    h, w = tiles[0][0].shape[:2]
+    text_h = 30
+    rows = (len(tiles) + columns - 1) // columns
+    sheet = Image.new("RGB", (columns * (w + 6) + 6, rows * (h + text_h + 6) + 6), (32, 32, 32))
+    draw = ImageDraw.Draw(sheet)
+    font = ImageFont.load_default()
+    for k, (image, label, caption) in enumerate(tiles):
+        x = 6 + (k % columns) * (w + 6)
+        y = 6 + (k // columns) * (h + text_h + 6)
+        sheet.paste(Image.fromarray(to_png_bytes(image)), (x, y))
+        draw.text((x + 2, y + h + 2), label, fill=(240, 240, 240), font=font)
+        draw.text((x + 2, y + h + 15), caption, fill=(180, 180, 180), font=font)
+    return np.asarray(sheet)
+
+
+def stages(scene: Scene, max_depth: int | None = None, progress=None) -> np.ndarray:
+    """Render every step of the lecture and lay them out on a sheet."""
+    depth = min(scene.settings.max_depth, 5) if max_depth is None else max_depth
+    tiles = []
+    for step in lecture_steps(scene, max(depth, 1)):
+        image, rays_per_pixel, seconds = render_step(scene, step)
+        tiles.append((image, step.label, f"{rays_per_pixel:.2f} rays/pixel, {seconds:.2f} s"))
+        if progress:
+            progress(step.label)
+    return contact_sheet(tiles)
