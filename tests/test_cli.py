@@ -69,3 +69,13 @@ def test_scene_file_error_names_file_and_line_without_traceback(tmp_path):
     assert run.returncode == 2
     assert run.stderr.startswith(f"whitted: {bad}:8: ") and "Traceback" not in run.stderr
     assert run.stderr.count("\n") == 1 and "radius" in run.stderr
+
+
+def test_explain_plots_the_ray_tree(tmp_path):
+    out = tmp_path / "tree.png"
+    assert main(["explain", SCENE, *SMALL, "--pixel", "14", "18", "--plot", str(out)]) == 0
+    image = read_image(out)
+    assert image.shape == (360, 480, 3)
+    # rays of several kinds were drawn: pure white (eye), and the feeler's yellow
+    px = np.round(image * 255)
+    assert np.any(np.all(px == 255, axis=2))

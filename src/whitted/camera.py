@@ -28,3 +28,16 @@ def primary_rays(camera: Camera, width: int, height: int, film_xy: np.ndarray) -
     directions = normalize(forward[None, :] + x[:, None] * right[None, :] + y[:, None] * up[None, :])
     origins = np.broadcast_to(camera.eye, directions.shape).copy()
     return origins, directions
+
+
+def project(camera: Camera, width: int, height: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse of :func:`primary_rays`: film positions (N, 2) of points
+    (N, 3), and their depth along the view axis (<= 0: behind the eye)."""
+    forward, right, up = camera.basis()
+    pitch = camera.pixel_pitch(width, height)
+    rel = np.asarray(points, dtype=np.float64) - camera.eye
+    depth = rel @ forward
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = (rel @ right) / depth / pitch + width / 2.0
+        y = height / 2.0 - (rel @ up) / depth / pitch
+    return np.stack([x, y], axis=1), depth

@@ -38,3 +38,14 @@ def test_nff_angle_is_between_the_centres_of_the_edge_pixels():
     assert abs(np.degrees(np.arccos(np.dot(d[0], d[1]))) - 45.0) < 1e-10
     # pixels are square: the pitch is the same along a row
     assert abs(cam.pixel_pitch(w, h) - 2 * np.tan(np.radians(22.5)) / (h - 1)) < 1e-15
+
+
+def test_project_inverts_primary_rays():
+    cam = camera(fov=50.0)
+    film = np.array([[0.5, 0.5], [10.25, 3.75], [31.5, 23.5]])
+    o, d = primary_rays(cam, 32, 24, film)
+    from whitted.camera import project
+
+    back, depth = project(cam, 32, 24, o + 7.0 * d)
+    np.testing.assert_allclose(back, film, atol=1e-9)
+    assert np.all(depth > 0)

@@ -110,7 +110,13 @@ def cmd_explain(args: argparse.Namespace) -> int:
 
     scene = load_with_overrides(args)
     row, col = args.pixel
-    print(explain_pixel(scene, row, col, antialiasing(args)).text())
+    explanation = explain_pixel(scene, row, col, antialiasing(args))
+    print(explanation.text())
+    if args.plot:
+        from whitted.trace.explain import plot_ray_tree
+
+        plot_ray_tree(scene, explanation, args.plot)
+        print(f"wrote {args.plot}")
     return 0
 
 
@@ -127,4 +133,5 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("explain", help="print the ray tree of one pixel, step by step")
     add_scene_options(p)
     p.add_argument("--pixel", nargs=2, type=int, metavar=("ROW", "COL"), required=True)
+    p.add_argument("--plot", metavar="PNG", help="draw the ray tree over a view of the scene")
     p.set_defaults(func=cmd_explain)

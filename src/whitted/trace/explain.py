@@ -193,3 +193,77 @@ def format_explanation(ex: Explanation) -> str:
         walk(root, "")
     lines.append(f"final colour of the pixel: {_v(ex.color)}")
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------
+# The ray tree drawn over a view of the scene (``explain --plot``)
+# --------------------------------------------------------------------------
+
+RAY_COLOURS = {"eye": (255, 255, 255), "reflected": (80, 200, 255), "transmitted": (90, 255, 120),
+               "feeler": (255, 220, 60), "blocked": (255, 70, 70)}
+
+
+def overview_camera(scene: Scene, points: np.ndarray):
+    """A camera that sees every point of the tree from the side and above:
+    turned 60 degrees about the view's up axis from the scene's own camera."""
+    from whitted.scene.model import Camera
+
+    forward, right, up = scene.camera.basis()
+    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    radius = max(float(np.max(np.linalg.norm(points - centre, axis=1))), 1e-3)
+    side = np.cos(np.radians(60)) * -forward + np.sin(np.radians(60)) * right
+    direction = side + 0.6 * up
+    direction /= np.linalg.norm(direction)
+    fov = 50.0
+    distance = 1.3 * radius / np.tan(np.radians(fov / 2))
+    return Camera(centre + distance * direction, centre, up, fov=fov, fov_axis="y")
+
+
+def plot_ray_tree(scene: Scene, ex: Explanation, path, width: int = 480, height: int = 360) -> None:
+    """Draw the pixel's rays over the scene seen from an overview camera:
+    eye ray white, reflected blue, transmitted green, feelers yellow (red when blocked)."""
+    import copy
+
+    from PIL import Image, ImageDraw
+
+    from whitted.camera import project
+    from whitted.image_io import to_png_bytes
+    from whitted.trace.render import render
+
+    segments = []  # (start, end, kind)
+    points = [n.origin for n in ex.nodes]
+    for node in ex.nodes:
+        if node.hit is not None:
+            points.append(node.hit["q"])
+    points = np.array(points)
+    far = 0.5 * float(np.max(np.linalg.norm(points - points.mean(axis=0), axis=1))) + 1.0
+    for node in ex.nodes:
+        end = node.hit["q"] if node.hit is not None else node.origin + far * node.direction
+        segments.append((node.origin, end, node.kind))
+        if node.hit is None:
+            continue
+        for entry in node.lights:
+            light = scene.lights[entry["index"]]
+            if not entry["faces"] or ex.settings.stage == "local":
+                continue
+            target = getattr(light, "position", None)
+            if target is None:  # directional: a short stub toward the light
+                target = node.hit["q"] - far * light.direction / np.linalg.norm(light.direction)
+            segments.append((node.hit["q"], target, "feeler" if entry["passed"] > 0 else "blocked"))
+    view = copy.deepcopy(scene)
+    view.camera = overview_camera(scene, points)  # framed on the eye and the hit points
+    view.settings.width, view.settings.height = width, height
+    image = Image.fromarray(to_png_bytes(0.6 * render(view)))
+    draw = ImageDraw.Draw(image)
+    for start, end, kind in segments:
+        (a, b), depth = project(view.camera, width, height, np.array([start, end]))
+        if np.all(depth > 1e-6):
+            draw.line([tuple(a), tuple(b)], fill=RAY_COLOURS[kind], width=2)
+    (eye,), depth = project(view.camera, width, height, scene.camera.eye[None, :])
+    if depth[0] > 0:
+        draw.ellipse([eye[0] - 4, eye[1] - 4, eye[0] + 4, eye[1] + 4], outline=(255, 255, 255), width=2)
+    for kind, colour in RAY_COLOURS.items():  # the legend
+        y = 6 + 14 * list(RAY_COLOURS).index(kind)
+        draw.line([(6, y + 5), (24, y + 5)], fill=colour, width=3)
+        draw.text((30, y), kind, fill=colour)
+    image.save(path)
