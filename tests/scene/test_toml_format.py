@@ -485,3 +485,29 @@ def test_syntax_error_has_tomllib_line(tmp_path):
 
 def test_boolean_is_not_a_number(tmp_path):
     expect_error(tmp_path, CAMERA + "fov = true\n", 4, "'fov' must be a number, got true")
+
+
+def test_soft_shadow_settings_and_light_radius(tmp_path):
+    scene = load_text(tmp_path, """
+[render]
+soft_shadows = "sampled"
+shadow_samples = 32
+transparent_shadows = true
+
+[camera]
+eye = [0, 0, 5]
+look_at = [0, 0, 0]
+
+[[lights]]
+type = "point"
+position = [0, 5, 0]
+radius = 0.5
+""")
+    s = scene.settings
+    assert (s.soft_shadows, s.shadow_samples, s.transparent_shadows) == ("sampled", 32, True)
+    assert scene.lights[0].radius == 0.5
+    path = write(tmp_path, '[render]\nsoft_shadows = "blurry"\n\n[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\n',
+                 "bad.toml")
+    with pytest.raises(InputError) as err:
+        load_toml(path)
+    assert err.value.line == 2 and "soft_shadows" in str(err.value)
