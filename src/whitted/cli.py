@@ -19,6 +19,7 @@ from whitted.errors import InputError
 COMMAND_MODULES = (
     "whitted.trace.commands",
     "whitted.lectures.commands",
+    "whitted.grading.commands",
 )
 
 

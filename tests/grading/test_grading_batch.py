@@ -31,7 +31,7 @@ def course(tmp_path):
     (subs / "cy").mkdir()
     (subs / "cy" / "room.exr").write_bytes(b"\x76\x2f\x31\x01 this is not an EXR")  # corrupt
     write_image(subs / "cy" / "balls.npy", BALLS)
-    write_image(subs / "dee" / "room.exr", ROOM)
+    write_image(subs / "dee" / "hw3" / "room.exr", ROOM)  # found in a subfolder
     write_image(subs / "dee" / "balls.exr", BALLS * 1.03)  # WARN: half of 3 points
     (subs / "dee" / "notes.txt").write_text("hello")
     return tmp_path

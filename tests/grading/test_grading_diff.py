@@ -215,3 +215,12 @@ def test_bad_threshold_file_is_an_input_error(tmp_path, ref_path, capsys):
     bad.write_text("pixel_tolerence = 0.01\n")
     assert run_command(["diff", str(ref_path), str(ref_path), "--thresholds", str(bad)]) == 2
     assert "unknown threshold 'pixel_tolerence'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("shape", [(2, 2), (1, 8), (5, 6)])
+def test_tiny_images_still_get_a_verdict(tmp_path, shape):
+    ref = np.random.default_rng(0).random(shape + (3,)) * 0.8
+    write_image(tmp_path / "ref.exr", ref)
+    assert diff(tmp_path, tmp_path / "ref.exr", ref).verdict == "PASS"
+    result = diff(tmp_path, tmp_path / "ref.exr", ref * 2)
+    assert result.verdict == "FAIL" and "about twice too bright" in result.reason

@@ -2,7 +2,7 @@
 
 ``SUBMISSIONS`` holds one folder per student; each holds images named after
 the reference scenes (``balls.exr``, ``balls.npy`` or ``balls.png``; names
-are matched ignoring case).  ``REFERENCES`` holds the reference images and
+are matched ignoring case, in subfolders too).  ``REFERENCES`` holds the reference images and
 their threshold files.  A missing or unreadable image is a FAIL with a reason;
 a job that breaks is a FAIL too, and never stops the others.
 
@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import html
 import json
+import multiprocessing
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -80,8 +81,14 @@ def submission_folders(folder: str | Path, skip: Path | None = None) -> list[Pat
 
 
 def find_image(folder: Path, scene: str) -> tuple[Path | None, str | None]:
-    """The submission's image for ``scene``, or None and the reason it is missing."""
+    """The submission's image for ``scene``, or None and the reason it is missing.
+
+    Looked for in the submission folder, else anywhere below it (students zip
+    a folder), ignoring case; of several, .exr before .npy before .png.
+    """
     same_name = [p for p in folder.iterdir() if p.is_file() and p.stem.lower() == scene.lower()]
+    if not same_name:
+        same_name = sorted(p for p in folder.rglob("*") if p.is_file() and p.stem.lower() == scene.lower())
     usable = sorted((p for p in same_name if p.suffix.lower() in PREFERENCE), key=lambda p: PREFERENCE.index(p.suffix.lower()))
     if usable:
         return usable[0], None
@@ -134,6 +141,16 @@ def make_jobs(submissions: Path, references: Path, out_dir: Path) -> tuple[list[
     return jobs, [f.name for f in folders], list(scenes)
 
 
+def available_cpus() -> int:
+    """The CPUs this process may use (the default number of workers)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def _worker_start() -> None:
+    """In each worker: one OpenMP thread for FLIP, as the processes already use every core."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
 def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> list[dict]:
     """Run the jobs in ``workers`` processes (1: in this process) with a progress bar."""
     from tqdm import tqdm
@@ -145,7 +162,10 @@ def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> list[dict]
             outcomes.append(grade_one(job))
             bar.update()
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        # "spawn", not fork: a forked child of a process that already ran FLIP
+        # (OpenMP) deadlocks in libgomp (seen in the benchmark).
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_worker_start) as pool:
             futures = {pool.submit(grade_one, job): job for job in jobs}
             for future in as_completed(futures):
                 job = futures[future]
@@ -172,7 +192,7 @@ def grade_class(
     points = points or Points()
     jobs, names, scenes = make_jobs(Path(submissions), Path(references), out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    outcomes = run_jobs(jobs, workers or os.cpu_count() or 1, progress)
+    outcomes = run_jobs(jobs, workers or available_cpus(), progress)
     rows = []
     for name in names:
         mine = [o for o in outcomes if o["submission"] == name]

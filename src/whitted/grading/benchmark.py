@@ -2,7 +2,7 @@
 
 Run from the repository: ``python -m whitted.grading.benchmark [--size 512]
 [--submissions 50] [--workers 2]``.  The references are the first five
-bundled scenes of ``reference_scenes/`` rendered at SIZE x SIZE by the
+bundled scenes of ``reference_scenes/`` (meshes left out: slow to render) rendered at SIZE x SIZE by the
 project's tracer; each submission hands in, per scene, one of: the reference
 itself, its 8-bit PNG, a 3 % brighter image, an upside-down image, nothing.
 It prints seconds; it asserts nothing (the targets: diff < 2 s, a class of
@@ -31,7 +31,7 @@ def make_class(folder: Path, size: int, submissions: int) -> tuple[Path, Path]:
 
     refs, subs = folder / "refs", folder / "subs"
     images = {}
-    for path in sorted(SCENES.glob("*.toml"))[:5]:
+    for path in [p for p in sorted(SCENES.glob("*.toml")) if not p.stem.startswith("mesh")][:5]:
         scene = load_scene(path)
         scene.settings.width = scene.settings.height = size
         images[path.stem] = render(scene)

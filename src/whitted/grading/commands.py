@@ -55,7 +55,7 @@ def register(subparsers) -> None:
     p.add_argument("references", metavar="REFERENCES", help="folder of reference images (and threshold files)")
     p.add_argument("-o", "--output", default="grades", metavar="OUT", help="output folder (default: grades)")
     p.add_argument("--points", metavar="FILE", help="points per scene, TOML (default: 1 each, WARN earns half)")
-    p.add_argument("--workers", type=int, default=None, metavar="N", help="parallel processes (default: CPU count)")
+    p.add_argument("--workers", type=int, default=None, metavar="N", help="parallel processes (default: the CPUs available)")
     p.set_defaults(func=run_grade)
 
     p = subparsers.add_parser(

@@ -156,11 +156,11 @@ KNOWN_FACTORS = (  # (factor, what it looks like, the likely bug)
 )
 
 
-def brightness_reason(ratios: dict, t: Thresholds) -> str:
-    """The sentence for a brightness error: a known factor, one channel, or a percentage."""
+def brightness_reason(ratios: dict, is_global: bool, t: Thresholds) -> str:
+    """The sentence for a brightness error: local, one channel, a known factor, or a percentage."""
     r = ratios["overall"]
     channels = [c for c in ratios["channels"] if c is not None]
-    if not ratios["global"]:
+    if not is_global:
         return f"brightness ratio {r:.3f} comes from a local difference (the median pixel matches): see the bad regions"
     if channels and max(channels) - min(channels) > t.ratio_warn * max(1.0, r):
         text = ", ".join(f"{n} x{c:.3f}" for n, c in zip("RGB", ratios["channels"]) if c is not None)
@@ -187,12 +187,12 @@ def check_brightness(ratios: dict, t: Thresholds) -> Check:
     # the ratio is a telltale factor; else local (a missing shadow, say).
     known = any(abs(ratios["overall"] / f - 1.0) < 0.05 for f, _, _ in KNOWN_FACTORS)
     medians = [abs(c - 1.0) for c in ratios["medians"] if c is not None]
-    ratios = dict(ratios, **{"global": known or max(medians, default=0.0) > t.ratio_warn})
-    reason = brightness_reason(ratios, t) if status != PASS else None
+    is_global = known or max(medians, default=0.0) > t.ratio_warn
+    reason = brightness_reason(ratios, is_global, t) if status != PASS else None
     value = ", ".join("-" if c is None else f"{c:.3f}" for c in ratios["channels"])
     return Check(
         "mean_ratio", name, value, f"|ratio - 1|: {_bands(t.ratio_warn, t.ratio_fail)}", status, reason,
-        2 if ratios["global"] else 6,
+        2 if is_global else 6,
     )
 
 

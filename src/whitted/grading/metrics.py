@@ -160,6 +160,9 @@ def mean_ratios(test: np.ndarray, ref: np.ndarray) -> dict:
     return {"channels": channels, "medians": medians, "overall": overall, "pixels": int(valid.any(axis=2).sum())}
 
 
+MAX_FIT_SAMPLES = 20_000
+
+
 def fit_exponent(test: np.ndarray, ref: np.ndarray, smooth: int = 1) -> dict | None:
     """The exponent k in test = c * reference^k, fitted on linear mid-tones (None if too few).
 
@@ -180,6 +183,9 @@ def fit_exponent(test: np.ndarray, ref: np.ndarray, smooth: int = 1) -> dict | N
     if mask.sum() < 50:
         return None
     x, y = np.log(ref[mask]), np.log(test[mask])
+    if x.size > MAX_FIT_SAMPLES:  # an even subsample: the same fit, a tenth of the time at 512x512
+        step = -(-x.size // MAX_FIT_SAMPLES)
+        x, y = x[::step], y[::step]
     if x.std() < 0.1:
         return None
     keep = np.ones(x.size, dtype=bool)
