@@ -27,7 +27,7 @@ from whitted.trace.tracer import TraceContext, ray_tracer
 
 RAYS_PER_BUNDLE = 1 << 15
 
-_worker_ctx: TraceContext | None = None  # the scene a forked worker inherits
+_worker_ctx: TraceContext | None = None  # the prepared scene, in a worker process
 
 
 def default_workers() -> int:
@@ -42,6 +42,11 @@ def _trace_bundle(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray
     return colours
 
 
+def _init_worker(ctx: TraceContext) -> None:
+    global _worker_ctx
+    _worker_ctx = ctx
+
+
 def _worker_bundle(origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, Stats]:
     ctx = _worker_ctx
     ctx.stats = Stats(compare_feelers=ctx.stats.compare_feelers)
@@ -51,7 +56,6 @@ def _worker_bundle(origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndar
 def trace_rays(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray, progress: bool = False,
                workers: int = 1) -> np.ndarray:
     """Radiance (N, 3) of eye rays, traced with ``max_depth`` in bundles."""
-    global _worker_ctx
     n = len(origins)
     out = np.empty((n, 3))
     bundles = [(start, min(n, start + RAYS_PER_BUNDLE)) for start in range(0, n, RAYS_PER_BUNDLE)]
@@ -62,20 +66,20 @@ def trace_rays(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray, p
         bar = tqdm(total=n, desc="render", unit="ray", unit_scale=True, delay=1.0, leave=False)
     start_time = time.perf_counter()
     workers = min(workers, len(bundles))
-    if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
-        # worker processes inherit the prepared scene (fork) and return colours and counts
-        _worker_ctx = ctx
-        try:
-            with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
-                futures = {pool.submit(_worker_bundle, origins[a:b], directions[a:b]): (a, b) for a, b in bundles}
-                for future in as_completed(futures):
-                    a, b = futures[future]
-                    out[a:b], stats = future.result()
-                    ctx.stats.merge(stats)
-                    if bar is not None:
-                        bar.update(b - a)
-        finally:
-            _worker_ctx = None
+    if workers > 1:
+        # Worker processes get the prepared scene once each and return colours and
+        # counts.  They start from a clean server process ("forkserver"), not by
+        # forking this one, which may hold threads (OpenMP, BLAS) a fork would break.
+        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method),
+                                 initializer=_init_worker, initargs=(ctx,)) as pool:
+            futures = {pool.submit(_worker_bundle, origins[a:b], directions[a:b]): (a, b) for a, b in bundles}
+            for future in as_completed(futures):
+                a, b = futures[future]
+                out[a:b], stats = future.result()
+                ctx.stats.merge(stats)
+                if bar is not None:
+                    bar.update(b - a)
     else:
         for a, b in bundles:  # bundles of rays, not single rays
             out[a:b] = _trace_bundle(ctx, origins[a:b], directions[a:b])
