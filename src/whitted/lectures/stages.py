@@ -1,6 +1,7 @@
 """``whitted stages``: a contact sheet of the lecture's progression.
 
-One tile per step, each rendered by the tracer with one setting changed:
+One tile per step: first the scene through the fixed-function pipeline
+(the rasterizer), then the tracer with one setting changed at a time:
 the local tracer, shadow feelers, recursion to depth 1, 2, ... N, each
 antialiasing mode, and soft shadows (sampled and fake).  Under each tile:
 the step, the rays traced per pixel and the time it took.
@@ -86,8 +87,10 @@ def contact_sheet(tiles: list[tuple[np.ndarray, str, str]], columns: int = 4) ->
 
 def stages(scene: Scene, max_depth: int | None = None, progress=None) -> np.ndarray:
     """Render every step of the lecture and lay them out on a sheet."""
+    from whitted.raster.pipeline import stage_tile
+
     depth = min(scene.settings.max_depth, 5) if max_depth is None else max_depth
-    tiles = []
+    tiles = [stage_tile(scene, 32)]  # the lecture starts from the rendering pipeline
     for step in lecture_steps(scene, max(depth, 1)):
         image, rays_per_pixel, seconds = render_step(scene, step)
         tiles.append((image, step.label, f"{rays_per_pixel:.2f} rays/pixel, {seconds:.2f} s"))
