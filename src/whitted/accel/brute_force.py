@@ -39,9 +39,14 @@ class BruteForce:
     """Intersector that pairs every ray with every primitive."""
 
     name = "none"
+    build_seconds = 0.0
+    memory_bytes = 0
 
     def __init__(self, groups: list[PrimitiveGroup]):
         self.groups = groups
+
+    def describe(self) -> str:
+        return f"{sum(g.count for g in self.groups)} primitives, no structure"
 
     def _each_chunk(self, group: PrimitiveGroup, n_rays: int):
         """Ray ranges [start, stop) small enough that rays x primitives fits a chunk."""
@@ -70,6 +75,8 @@ class BruteForce:
     def first_hit(self, origins: np.ndarray, directions: np.ndarray, stats: Stats | None = None,
                   t_min: float = 0.0) -> Hits:
         """Lecture: "q = first point of intersection with an object's surface"."""
+        if stats is not None:
+            stats.note_structure(self.name, 0.0, 0)
         n = len(origins)
         hits = Hits(np.full(n, np.inf), np.full(n, -1), np.full(n, -1), np.full(n, -1))
         for g, group in enumerate(self.groups):
@@ -86,6 +93,8 @@ class BruteForce:
         """Lecture: the shadow feeler.  Returns, per ray, a scene object that
         blocks it before ``t_max`` (-1 where nothing does).  Rays already
         blocked are not tested against later groups."""
+        if stats is not None:
+            stats.note_structure(self.name, 0.0, 0)
         n = len(origins)
         blocker = np.full(n, -1)
         for group in self.groups:

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from whitted.accel.core import surface_area
+from whitted.accel.core import ray_box, surface_area
 from whitted.accel.tree import BoxTree
 
 C_TRAVERSAL = 1.0  # cost of visiting a node (two box tests), in primitive tests
@@ -102,6 +102,9 @@ class BVH(BoxTree):
 
     name = "bvh"
 
+    def _tree_arrays(self):
+        return [self.is_leaf, self.leaf_start, self.leaf_count, self.leaf_prims, self.child, self.child_box]
+
     def build(self):
         t = self.table
         gids = t.bounded
@@ -115,11 +118,29 @@ class BVH(BoxTree):
         self.is_leaf = child[:, 0] < 0
         self.leaf_start, self.leaf_count, self.leaf_prims = start, count, prims
         safe = np.maximum(child, 0)
-        self.child_lo, self.child_hi = blo[safe], bhi[safe]  # each node holds its children's boxes
+        # each node holds its children's boxes, (N, lo/hi, child, 3): one gather per visit
+        self.child_box = np.stack([blo[safe], bhi[safe]], axis=1)
         self.root_lo, self.root_hi = blo[0], bhi[0]
         self.depth = depth
         self.stack_size = depth + 2
         self.node_count = len(child)
+
+    def expand(self, bundle, rays, nodes, t0, t1, bound, stats):
+        # BoxTree.expand for exactly two children, without a sort; a BVH
+        # needs no exit t, so the entry t stands in for it
+        box = self.child_box[nodes]  # (k, 2 lo/hi, 2 children, 3)
+        o = bundle.origins[rays][:, None, :]
+        inv = bundle.inv[rays][:, None, :]
+        t_near, t_far = ray_box(o, inv, box[:, 0], box[:, 1])
+        if stats is not None:
+            stats.traversal["bounding volume tests"] += 2 * len(rays)
+        ok = (t_near <= t_far) & (t_far >= 0.0) & (t_near <= bound[:, None])
+        key = np.where(ok, t_near, np.inf)
+        swap = (key[:, 1] < key[:, 0])[:, None]  # the second child is nearer (or the only one entered)
+        child = np.where(ok, self.child[nodes], -1)
+        child = np.where(swap, child[:, ::-1], child)
+        c0 = np.maximum(np.where(swap, key[:, ::-1], key), 0.0)
+        return child, c0, c0
 
     def describe(self):
         leaves = int(self.is_leaf.sum())

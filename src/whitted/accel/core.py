@@ -144,6 +144,34 @@ class PrimitiveTable:
                 stats.tests[group.kind] += m
         return t
 
+    def nearest_in_lists(self, origins, directions, rows, starts, counts, prims, t_min, stats):
+        """For each ray rows[i], the nearest of the primitives prims[starts[i] :
+        starts[i] + counts[i]] (a leaf, a cell, an object): (t, gid) per ray,
+        inf / NO_HIT where none is hit.  Ties go to the lowest gid.  The pairs
+        are made and tested in chunks of about PAIRS_PER_CHUNK."""
+        t_best = np.full(len(rows), np.inf)
+        g_best = np.full(len(rows), NO_HIT, dtype=np.int64)
+        cum = np.cumsum(counts)
+        total = int(cum[-1]) if len(cum) else 0
+        edges = np.unique(np.r_[0, np.searchsorted(cum, np.arange(PAIRS_PER_CHUNK, total, PAIRS_PER_CHUNK)),
+                                len(rows)])
+        for a, b in zip(edges[:-1], edges[1:]):  # chunks of rays, each with its whole list
+            c = counts[a:b]
+            owner, pos = expand_ranges(starts[a:b], c)
+            gids = prims[pos]
+            t = self.hit_distance(origins, directions, rows[a:b][owner], gids, t_min, stats)
+            first = np.cumsum(c) - c
+            nonempty = c > 0
+            seg = first[nonempty]
+            # the smallest t of each list, then the lowest gid among the lists' entries at that t
+            t_min_seg = np.minimum.reduceat(t, seg)
+            at_min = t == np.repeat(t_min_seg, c[nonempty])
+            g_min_seg = np.minimum.reduceat(np.where(at_min, gids, NO_HIT), seg)
+            idx = np.arange(a, b)[nonempty]
+            t_best[idx] = t_min_seg
+            g_best[idx] = np.where(np.isfinite(t_min_seg), g_min_seg, NO_HIT)
+        return t_best, g_best
+
     def hits(self, nearest: "Nearest") -> Hits:
         """The brute-force answer format from the nearest (t, gid) of each ray."""
         hit = nearest.gid != NO_HIT

@@ -1,16 +1,18 @@
 """Front-to-back traversal of a tree, for a whole bundle of rays at once.
 
 Used by the bounding volume hierarchy, the octree and the kd-tree.  Every ray
-has its own stack of pending entries (node, t_enter, t_exit).  One step of
-the loop pops one entry for *every* ray still going, so the Python loop runs
-over steps of the descent, never over rays:
+has a current node and its own stack of pending entries (node, t_enter,
+t_exit).  One step of the loop handles one node for *every* ray still going,
+so the Python loop runs over steps of the descent, never over rays:
 
-* an entry that starts beyond the ray's nearest hit so far is dropped
+* a ray without a current node takes the top of its stack;
+* a node that starts beyond the ray's nearest hit so far is dropped
   (for a feeler: beyond the light) -- the pruning that makes a tree pay;
 * a leaf turns into (ray, primitive) pairs, tested by the groups' own
   routine; the nearest hit is kept (a feeler stops at its first blocker);
 * an inner node asks the structure for the children the ray enters, nearest
-  first, and pushes them so that the nearest is popped next.
+  first: the nearest becomes the current node, the others are pushed,
+  farthest deepest, so they come back nearest first.
 
 The structure supplies ``expand`` (children of inner nodes) and the leaves'
 primitive lists; this module does the rest.
@@ -20,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from whitted.accel.core import NO_HIT, Accelerated, Bundle, Nearest, expand_ranges, ray_box
+from whitted.accel.core import NO_HIT, Accelerated, Bundle, Nearest, ray_box
 
 
 class TreeTraversal(Accelerated):
@@ -34,9 +36,10 @@ class TreeTraversal(Accelerated):
 
     def expand(self, bundle: Bundle, rays: np.ndarray, nodes: np.ndarray, t0: np.ndarray, t1: np.ndarray,
                bound: np.ndarray, stats):
-        """Children of inner ``nodes`` that rays ``rays`` enter between t0 and
-        min(t1, bound): arrays (k, C) of child node, entry t and exit t, sorted
-        nearest first, with child -1 in the unused slots (which come last)."""
+        """Children of inner ``nodes`` that rays ``rays`` (rows of ``bundle``)
+        enter between t0 and min(t1, bound): arrays (k, C) of child node, entry
+        t and exit t, sorted nearest first, with child -1 in the unused slots
+        (which come last)."""
         raise NotImplementedError
 
     def _tree_arrays(self):
@@ -47,80 +50,90 @@ class TreeTraversal(Accelerated):
         return self.table.nbytes + sum(a.nbytes for a in self._tree_arrays())
 
     # -- the walk -------------------------------------------------------
-    def _walk(self, bundle: Bundle, rays: np.ndarray, bound: np.ndarray, best: Nearest | None, stats):
-        """Traverse for rays ``rays``.  With ``best`` (first hit), ``bound`` is
-        best.t and shrinks as hits are found; without (feelers), ``bound`` is
-        t_max and the gid of the first blocker found is returned per ray."""
+    def _walk(self, bundle: Bundle, rays: np.ndarray, bound_all: np.ndarray, best: Nearest | None, stats):
+        """Traverse for rays ``rays``.  With ``best`` (first hit) the rays'
+        nearest hits shrink as they are found, and prune; without (feelers)
+        ``bound_all`` is t_max and the gid of the first blocker found is
+        returned per ray."""
         m = len(rays)
         blocker = np.full(m, NO_HIT, dtype=np.int64)
         if m == 0:
             return blocker
-        o, inv = bundle.origins[rays], bundle.inv[rays]
-        t_near, t_far = ray_box(o, inv, self.root_lo, self.root_hi)
-        enter = (t_near <= t_far) & (t_far >= 0.0) & (t_near <= bound[rays])
+        # the rays' own arrays for the walk, gathered once: rows 0..m-1
+        local = Bundle(bundle.origins[rays], bundle.directions[rays], bundle.inv[rays], bundle.t_min)
+        if best is not None:
+            near = Nearest(m)
+            near.t[:], near.gid[:] = best.t[rays], best.gid[rays]
+            bound = near.t  # the nearest hit so far: shrinks during the walk
+        else:
+            near, bound = None, bound_all[rays]
+        t_near, t_far = ray_box(local.origins, local.inv, self.root_lo, self.root_hi)
+        enter = (t_near <= t_far) & (t_far >= 0.0) & (t_near <= bound)
         if stats is not None:
             stats.traversal["bounding volume tests"] += m
+        # each ray's current node (-1: take the next from its stack) and its stack
+        cur = np.where(enter, 0, -1)
+        cur_t0, cur_t1 = np.maximum(t_near, 0.0), t_far
         size = self.stack_size
-        stack_node = np.empty((m, size), dtype=np.int64)
-        stack_t0 = np.empty((m, size))
-        stack_t1 = np.empty((m, size))
-        stack_node[:, 0] = 0
-        stack_t0[:, 0] = np.maximum(t_near, 0.0)
-        stack_t1[:, 0] = t_far
-        sp = enter.astype(np.int64)  # entries pending per ray
-        live = np.flatnonzero(enter)  # positions in `rays`
+        stack_node = np.empty(m * size, dtype=np.int64)
+        stack_t0 = np.empty(m * size)
+        stack_t1 = np.empty(m * size)
+        sp = np.zeros(m, dtype=np.int64)  # entries on each ray's stack
+        live = np.flatnonzero(enter)
         visited = 0
         while len(live):  # steps of the descent, all rays at once
-            sp[live] -= 1
-            top = sp[live]
-            node, t0, t1 = stack_node[live, top], stack_t0[live, top], stack_t1[live, top]
-            r = rays[live]
-            # prune: the entry starts beyond the nearest hit (or the light)
-            keep = t0 <= bound[r]
-            if not keep.all():
-                live, node, t0, t1, r = live[keep], node[keep], t0[keep], t1[keep], r[keep]
-            visited += len(live)
+            pop = live[cur[live] < 0]
+            if len(pop):  # rays without a current node take the top of their stack
+                sp[pop] -= 1
+                at = pop * size + sp[pop]
+                cur[pop], cur_t0[pop], cur_t1[pop] = stack_node[at], stack_t0[at], stack_t1[at]
+            # prune: the node starts beyond the nearest hit (or the light)
+            here = live[cur_t0[live] <= bound[live]]
+            node = cur[here]
+            cur[live] = -1
+            visited += len(here)
             leaf = self.is_leaf[node]
             if leaf.any():
-                self._leaves(bundle, live[leaf], r[leaf], node[leaf], bound, best, blocker, sp, stats)
+                self._leaves(local, here[leaf], node[leaf], bound, near, blocker, sp, stats)
             inner = ~leaf
             if inner.any():
-                li, ri = live[inner], r[inner]
-                child, c0, c1 = self.expand(bundle, ri, node[inner], t0[inner], t1[inner], bound[ri], stats)
-                self._push(li, child, c0, c1, sp, stack_node, stack_t0, stack_t1)
-            live = live[sp[live] > 0]
+                rows = here[inner]
+                child, c0, c1 = self.expand(local, rows, node[inner], cur_t0[rows], cur_t1[rows], bound[rows], stats)
+                # the nearest child becomes current; the others go on the stack, farthest deepest
+                cur[rows], cur_t0[rows], cur_t1[rows] = child[:, 0], c0[:, 0], c1[:, 0]
+                self._push(rows, child, c0, c1, sp, size, stack_node, stack_t0, stack_t1)
+            live = live[(cur[live] >= 0) | (sp[live] > 0)]
         if stats is not None:
             stats.traversal["nodes visited"] += visited
+        if best is not None:
+            best.offer(rays, near.t, near.gid)
         return blocker
 
-    def _leaves(self, bundle, live, r, node, bound, best, blocker, sp, stats):
-        """Test the primitives of the leaves popped by rays r."""
-        owner, pos = expand_ranges(self.leaf_start[node], self.leaf_count[node])
-        rr = r[owner]
-        gids = self.leaf_prims[pos]
-        t = self.table.hit_distance(bundle.origins, bundle.directions, rr, gids, bundle.t_min, stats)
-        if best is not None:
-            best.offer(rr, t, gids)
+    def _leaves(self, local, rows, node, bound, near, blocker, sp, stats):
+        """Test the primitives of the leaves reached by rays ``rows``."""
+        t, gids = self.table.nearest_in_lists(local.origins, local.directions, rows, self.leaf_start[node],
+                                              self.leaf_count[node], self.leaf_prims, local.t_min, stats)
+        if near is not None:
+            near.offer(rows, t, gids)
         else:
-            hit = t < bound[rr]
-            who = live[owner[hit]]
-            blocker[who] = gids[hit]
-            sp[who] = 0  # a feeler stops at its first blocker
+            hit = t < bound[rows]
+            blocker[rows[hit]] = gids[hit]
+            sp[rows[hit]] = 0  # a feeler stops at its first blocker
 
     @staticmethod
-    def _push(live, child, c0, c1, sp, stack_node, stack_t0, stack_t1):
-        """Push each ray's children, farthest first, so the nearest is popped next."""
-        h = np.count_nonzero(child >= 0, axis=1)
-        base = sp[live]
-        for j in range(child.shape[1]):  # child slots (2 or 8), not rays
-            sel = np.flatnonzero(j < h)
+    def _push(rows, child, c0, c1, sp, size, stack_node, stack_t0, stack_t1):
+        """Push the children after the nearest (slots 1..), farthest first."""
+        h = np.count_nonzero(child[:, 1:] >= 0, axis=1)
+        base = sp[rows]
+        for j in range(1, child.shape[1]):  # child slots (2 or 8), not rays
+            sel = np.flatnonzero(j <= h)
             if len(sel) == 0:
                 break
-            rows, at = live[sel], base[sel] + h[sel] - 1 - j
-            stack_node[rows, at] = child[sel, j]
-            stack_t0[rows, at] = c0[sel, j]
-            stack_t1[rows, at] = c1[sel, j]
-        sp[live] = base + h
+            at = rows[sel] * size + base[sel] + h[sel] - j
+            stack_node[at] = child[sel, j]
+            stack_t0[at] = c0[sel, j]
+            stack_t1[at] = c1[sel, j]
+        sp[rows] = base + h
 
     # -- the two questions ----------------------------------------------
     def nearest(self, bundle, rays, best, stats):
