@@ -100,8 +100,20 @@ def test_transparent_shadows_attenuate_by_coef_trans():
 
 def test_any_hit_feelers_test_less_than_closest_hit():
     light = PointLight(np.array([0.0, 4.0, 0.0]), np.ones(3))
-    balls = [(Sphere(np.array([x, 1.0, 0.0]), 0.2), "ball") for x in (-0.5, 0.0, 0.5)]
+    # balls stacked under the light: a feeler blocked by one need not look at the others
+    balls = [(Sphere(np.array([x, y, 0.0]), 0.2), "ball") for x in (-0.3, 0.0, 0.3) for y in (2.5, 3.0, 3.5)]
     stats = Stats(compare_feelers=True)
-    render(floor_scene("classic", light, balls, 9, 9), stats=stats)
+    render(floor_scene("classic", light, balls, 9, 9, accel="none"), stats=stats)
     assert 0 < stats.feeler_tests < stats.closest_feeler_tests
     assert "saved" in stats.report()
+
+
+def test_any_hit_feelers_save_tests_in_a_hierarchy_too(spd_dir):
+    from whitted.scene.load import load_scene
+
+    scene = load_scene(spd_dir / "balls_s2.nff")
+    scene.settings.width = scene.settings.height = 32
+    stats = Stats(compare_feelers=True)
+    render(scene, stats=stats)
+    assert scene.settings.accel == "bvh"
+    assert 0 < stats.feeler_tests < stats.closest_feeler_tests
