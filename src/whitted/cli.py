@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "whitted.raster.commands",
     "whitted.lectures.commands",
     "whitted.grading.commands",
+    "whitted.assignments.commands",
 )
 
 
