@@ -18,6 +18,7 @@ from whitted.errors import InputError
 # The modules whose ``register(subparsers)`` adds subcommands, in help order.
 COMMAND_MODULES = (
     "whitted.trace.commands",
+    "whitted.reference.commands",
     "whitted.accel.commands",
     "whitted.raster.commands",
     "whitted.lectures.commands",

@@ -38,9 +38,10 @@ def build_mesh(mi, part: MeshPart, bsdf):
     params = mi.traverse(mesh)
     params["vertex_positions"] = _array(mi, part.vertices, "float")
     params["faces"] = _array(mi, part.faces, "uint")
+    params.update()  # new positions make Mitsuba recompute the normals ...
     if has_normals:
         params["vertex_normals"] = _array(mi, part.normals, "float")
-    params.update()
+        params.update()  # ... so ours go in afterwards, on their own
     return mesh
 
 

@@ -42,6 +42,24 @@ def _jit_rays(mi, origins: np.ndarray, directions: np.ndarray):
     return mi.Ray3f(mi.Point3f(*parts[:3]), mi.Vector3f(*parts[3:]))
 
 
+def mitsuba_sensor_rays(mi_scene, film_xy: np.ndarray, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rays Mitsuba's sensor makes through film positions (N, 2) in pixel
+    units: (origins, unit directions), float64 copies of its float32 rays.
+    Mitsuba's origins lie on the near plane, not at the eye."""
+    mi = mitsuba()
+    sensor = mi_scene.sensors()[0]
+    uv = np.asarray(film_xy, float) / np.array([width, height], float)
+    if mi.variant().startswith("scalar"):
+        o, d = np.empty((len(uv), 3)), np.empty((len(uv), 3))
+        for k, (u, v) in enumerate(uv):
+            ray, _ = sensor.sample_ray(0.0, 0.0, mi.Point2f(float(u), float(v)), mi.Point2f(0.5))
+            o[k], d[k] = list(ray.o), list(ray.d)
+        return o, d
+    sample = mi.Point2f(mi.Float(uv[:, 0].astype(np.float32)), mi.Float(uv[:, 1].astype(np.float32)))
+    ray, _ = sensor.sample_ray(0.0, 0.0, sample, mi.Point2f(0.5))
+    return np.array(ray.o, dtype=np.float64).reshape(3, -1).T, np.array(ray.d, dtype=np.float64).reshape(3, -1).T
+
+
 def mitsuba_radiance(mi_scene, origins: np.ndarray, directions: np.ndarray, integrator=None,
                      timing: dict | None = None) -> np.ndarray:
     """Radiance (N, 3) float64 of the rays (origins, directions), each (N, 3),

@@ -11,11 +11,14 @@ How each shape is represented:
 
 ============  ==============================================================
 sphere        ``sphere`` (exact)
-cylinder      ``cylinder`` with p0, p1, radius (exact; open like ours)
+cylinder      triangles like a cone (EXACT_CYLINDERS = True: Mitsuba's own
+              ``cylinder``, exact in shape but less precise in float32)
 plane         triangles: a square of half side PLANE_EXTENT * (scene size),
               as concentric rings (Mitsuba has no infinite plane: the far
               horizon is cut off; rings keep float32 hit points exact)
-polygon       triangles (ear clipping; exact, flat, convex or concave)
+polygon       triangles (ear clipping; exact, flat, convex or concave),
+              twice with different diagonals (Mitsuba's triangle test is
+              not watertight; see cover_polygon)
 triangle      triangles (exact)
 patch         triangle fan (0, j, j + 1) with the vertex normals (exact:
               the same fan and interpolation as the tracer)
@@ -55,9 +58,25 @@ from whitted.scene.model import (
 )
 
 TESSELLATION = 512  # segments round a cone
+CONE_RINGS = 32  # most bands along a cone's axis
+# Mitsuba's own ``cylinder`` loses up to 7e-5 of the radius in float32 (measured:
+# 20 times the sphere's error), which chains of mirror bounces between cylinders
+# (SPD rings) amplify into visible differences; a 512-segment mesh with the exact
+# normals at its vertices agrees better (rings_s1 at 256x256: 51 pixels over the
+# tolerance instead of 150).  True: use Mitsuba's cylinder anyway.
+EXACT_CYLINDERS = False
 PLANE_EXTENT = 1.0e4  # half side of a plane's square, in units of the scene's size
 
-TESSELLATED = ("polygon", "triangle", "patch", "box", "cone", "mesh")
+TESSELLATED = ("polygon", "triangle", "patch", "box", "cone", "mesh", "plane")
+
+# Where secondary and shadow rays start.  The project's tracer (trace/optics.py,
+# offset_origin) moves them off the surface along the *shading* normal;
+# Mitsuba's spawn_ray along the *geometric* normal, on the side the ray goes.
+# The two differ only where an interpolated normal bends far from the face
+# (prim_patch, mesh_torus): there a mirror ray can point below the face and
+# re-hit it in the tracer, but not in Mitsuba.  The contract is silent, so
+# the harness follows the tracer; set "geometric" if the tracer adopts spawn_ray.
+OFFSET = "shading"
 
 
 @dataclass
@@ -137,6 +156,8 @@ def integrator_of(scene: Scene, falloff_ids: list[str]) -> dict:
     s = scene.settings
     depth = s.max_depth if s.stage == "full" else 0
     integrator = {"type": "whitted", "max_depth": int(depth) + 1, "model": s.model}
+    if OFFSET != "geometric":
+        integrator["offset"] = OFFSET
     if s.stage == "local":
         integrator["shadows"] = False
     if s.min_weight > 0.0:
@@ -237,6 +258,24 @@ def triangulate_polygon(vertices: np.ndarray) -> np.ndarray:
     return tris
 
 
+def cover_polygon(vertices: np.ndarray) -> np.ndarray:
+    """Triangles covering a polygon *twice*, with different diagonals.
+
+    Mitsuba's ray-triangle test (Embree) is not watertight: a ray through a
+    shared diagonal can slip between the two triangles.  SPD scenes are
+    symmetric and their eyes often lie in the plane of such a diagonal, so a
+    whole line of pixels would miss a floor.  A second triangulation, started
+    one vertex further on, covers the first one's diagonals (same plane, same
+    normal, same material: which copy is hit changes nothing)."""
+    first = triangulate_polygon(vertices)
+    k = len(vertices)
+    if k == 3:
+        return first
+    shift = (np.arange(k) + 1) % k
+    second = shift[triangulate_polygon(vertices[shift])]
+    return np.concatenate([first, second])
+
+
 def box_triangles(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The 12 triangles of an axis-aligned box, wound outward."""
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
@@ -251,7 +290,12 @@ def box_triangles(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 
 def cone_triangles(cone: Cone, segments: int = TESSELLATION):
-    """Open cone as triangles with the exact outward normals at the vertices."""
+    """Open cone as triangles with the exact outward normals at the vertices.
+
+    ``segments`` round, and rings along the axis (up to CONE_RINGS, more the
+    more the radius changes): on a band whose two radii differ a lot, the
+    normals interpolated across a triangle stray from the true ones; with
+    narrow bands they stay within about 1e-4 rad."""
     base, apex = np.asarray(cone.base, float), np.asarray(cone.apex, float)
     axis = apex - base
     h = np.linalg.norm(axis)
@@ -262,23 +306,34 @@ def cone_triangles(cone: Cone, segments: int = TESSELLATION):
     v = np.cross(a, u)
     r0, r1 = float(cone.base_radius), float(cone.apex_radius)
     k = (r1 - r0) / h
-    phi = 2.0 * np.pi * np.arange(segments + 1) / segments
-    radial = np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v  # (S+1, 3)
+    rings = int(np.clip(np.ceil(CONE_RINGS * abs(r1 - r0) / max(r0, r1)), 1, CONE_RINGS))
+    phi = 2.0 * np.pi * np.arange(2 * segments + 1) / (2 * segments)  # vertex and mid-segment angles
+    radial = np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v
     normal = radial - k * a
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    # per segment its own four vertices, so a sharp apex gets each segment's normal
-    i = np.arange(segments)
-    b0, b1 = base + r0 * radial[i], base + r0 * radial[i + 1]
-    t0, t1 = apex + r1 * radial[i], apex + r1 * radial[i + 1]
-    vertices = np.stack([b0, b1, t1, t0], axis=1).reshape(-1, 3)
-    normals = np.stack([normal[i], normal[i + 1], normal[i + 1], normal[i]], axis=1).reshape(-1, 3)
-    q = 4 * i[:, None]
-    faces = np.concatenate([q + [0, 1, 2], q + [0, 2, 3]])
-    keep = []
-    for f in faces:  # drop triangles that collapse at a sharp end
-        p = vertices[f]
-        keep.append(np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0])) > 0.0)
-    return vertices, normals, faces[np.array(keep)]
+    i = 2 * np.arange(segments)  # index of a segment's first angle in phi
+    vertices, normals, faces = [], [], []
+    count = 0
+    for ring in range(rings):
+        s0, s1 = ring / rings, (ring + 1) / rings
+        c0, c1 = base + s0 * axis, base + s1 * axis
+        q0, q1 = r0 + (r1 - r0) * s0, r0 + (r1 - r0) * s1
+        b0, b1 = c0 + q0 * radial[i], c0 + q0 * radial[i + 2]
+        t0, t1 = c1 + q1 * radial[i], c1 + q1 * radial[i + 2]
+        nb0, nb1, nt0, nt1 = normal[i], normal[i + 2], normal[i], normal[i + 2]
+        if q0 == 0.0:  # a sharp end: each segment's point gets its mid-angle normal
+            nb0 = nb1 = normal[i + 1]
+        if q1 == 0.0:
+            nt0 = nt1 = normal[i + 1]
+        vertices.append(np.stack([b0, b1, t1, t0], axis=1).reshape(-1, 3))
+        normals.append(np.stack([nb0, nb1, nt1, nt0], axis=1).reshape(-1, 3))
+        q = count + 4 * np.arange(segments)[:, None]
+        if q0 > 0.0:  # (b0, b1, t1): collapses when the bottom edge does
+            faces.append(q + [0, 1, 2])
+        if q1 > 0.0:  # (b0, t1, t0): collapses when the top edge does
+            faces.append(q + [0, 2, 3])
+        count += 4 * segments
+    return np.concatenate(vertices), np.concatenate(normals), np.concatenate(faces)
 
 
 def plane_rings(centre, normal, inner: float, outer: float) -> tuple[np.ndarray, np.ndarray]:
@@ -352,7 +407,7 @@ def plan_scene(scene: Scene, tessellation: int = TESSELLATION) -> Plan:
 
     lights, falloff = {}, []
     for i, light in enumerate(scene.lights):
-        lid = safe_id("light_" + (light.name or str(i)), taken)
+        lid = safe_id(light.name or f"light_{i + 1}", taken)
         if isinstance(light, PointLight):
             lights[lid] = {"type": "point", "position": [float(v) for v in light.position],
                            "intensity": rgb(light.intensity)}
@@ -393,7 +448,7 @@ def plan_scene(scene: Scene, tessellation: int = TESSELLATION) -> Plan:
             h = float(np.linalg.norm(np.asarray(s.apex, float) - s.base))
             if h <= 0.0 or max(r0, r1) <= 0.0:
                 continue
-            if r0 == r1:
+            if r0 == r1 and EXACT_CYLINDERS:
                 shapes.append({"type": "cylinder", "p0": [float(x) for x in s.base],
                                "p1": [float(x) for x in s.apex], "radius": r0, "material": mid})
             else:
@@ -402,7 +457,7 @@ def plan_scene(scene: Scene, tessellation: int = TESSELLATION) -> Plan:
         elif isinstance(s, Polygon):
             v = np.asarray(s.vertices, float)
             if len(v) >= 3:
-                add_triangles(obj, v, triangulate_polygon(v))
+                add_triangles(obj, v, cover_polygon(v))
         elif isinstance(s, Triangle):
             add_triangles(obj, np.array([s.v0, s.v1, s.v2], float), np.array([[0, 1, 2]]))
         elif isinstance(s, Patch):

@@ -19,14 +19,23 @@ defines and registers them for the current variant.
     i.e. the rendering contract's max_depth + 1.  In the JIT variants the
     tree is traced breadth-first: one wavefront per level, the live child
     rays compacted with ``dr.compress`` and concatenated, so each level is
-    one kernel and depth 8 or 16 compiles as fast as depth 2.  In scalar
-    variants ``sample`` runs once per ray with an explicit stack.
+    one kernel (the same kernel from the second level on) and depth 8 or 16
+    compiles as fast as depth 2; the colours are then summed back up the
+    tree level by level without colliding atomic adds, so renders are
+    bit-for-bit repeatable.  In scalar variants ``sample`` runs once per
+    ray with an explicit stack.
 
     The shading frame follows the rendering contract ("N is the unit normal
     turned to face the ray"): an interpolated normal is turned by the
     geometric normal, and replaced by it where it leans away from the ray,
     as in the project's tracer (Mitsuba would trust the interpolated normal
     alone; that differs where a ray grazes a smooth patch from behind).
+
+    ``offset``: where child and shadow rays start, ``"geometric"``
+    (Mitsuba's ``spawn_ray``: along the geometric normal, on the side the
+    ray goes) or ``"shading"`` (along the shading normal, on that side: the
+    project's tracer).  They differ only where a vertex normal bends far
+    from its face.
 
     ``model = "classic"`` reproduces the project's classic (lecture Phong)
     model exactly: point lights have no 1/r^2 falloff unless their id is
@@ -230,7 +239,8 @@ def register(mi) -> None:
         def _refract(self, si, wi):
             """Refracted direction (local, on the side of wi) and the TIR mask."""
             entering = dr.dot(si.n, si.to_world(si.wi)) > 0.0
-            eta = dr.select(entering, 1.0 / self.ior, self.ior)
+            ior = self.ior if self.ior > 0.0 else 1.0  # NFF writes ior 0 for opaque fills
+            eta = dr.select(entering, 1.0 / ior, ior)
             cos_i = wi.z
             sin2_t = eta * eta * (1.0 - cos_i * cos_i)
             tir = sin2_t > 1.0
@@ -328,6 +338,9 @@ def register(mi) -> None:
             self.shadows = bool(props.get("shadows", True))
             self.min_weight = float(props.get("min_weight", 0.0))
             self.moments = bool(props.get("moments", False))
+            self.offset = str(props.get("offset", "geometric"))
+            if self.offset not in ("geometric", "shading"):
+                raise ValueError(f"whitted: offset must be 'geometric' or 'shading', got {self.offset!r}")
 
         def aov_names(self):
             return ["m2.R", "m2.G", "m2.B"] if self.moments else []
@@ -363,6 +376,29 @@ def register(mi) -> None:
             si.sh_frame = mi.Frame3f(n_shade * sign)
             si.wi = si.to_local(-d)
 
+        def _offset(self, si, d):
+            """Origin for a ray leaving si.p along d: 'geometric' is Mitsuba's
+            spawn_ray (the geometric normal, on the side d goes to);
+            'shading' offsets along the shading normal on that side."""
+            n = si.n if self.offset == "geometric" else si.sh_frame.n
+            scale = (1.0 + dr.max(dr.abs(si.p))) * mi.math.RayEpsilon
+            return si.p + n * dr.mulsign(scale, dr.dot(n, d))
+
+        def _spawn(self, si, d):
+            if self.offset == "geometric":
+                return si.spawn_ray(d)
+            return mi.Ray3f(self._offset(si, d), d)
+
+        def _spawn_to(self, si, target):
+            if self.offset == "geometric":
+                return si.spawn_ray_to(target)
+            o = self._offset(si, target - si.p)
+            d = target - o
+            dist = dr.norm(d)
+            ray = mi.Ray3f(o, d / dist)
+            ray.maxt = dist * (1.0 - mi.math.ShadowEpsilon)
+            return ray
+
         def shade(self, scene, si, ray, active, children: bool):
             """Local colour of each ray (environment on a miss), and the
             child rays [(ray, weight, valid)] of both delta lobes."""
@@ -384,7 +420,7 @@ def register(mi) -> None:
                 f = bsdf.eval(ctx, si, si.to_local(ds.d), hit)
                 lit = hit & (ds.pdf > 0.0) & (_max3(f) > 0.0)
                 if self.shadows:
-                    lit = lit & _not(scene.ray_test(si.spawn_ray_to(ds.p), lit))
+                    lit = lit & _not(scene.ray_test(self._spawn_to(si, ds.p), lit))
                 color += dr.select(lit, f * radiance, 0.0)
             if self.model == "classic":
                 ambient = bsdf.eval_attribute_3("ambient", si, hit) * mi.Color3f(*self.ambient)
@@ -396,7 +432,7 @@ def register(mi) -> None:
                     c.type_mask = int(flag)
                     bs, weight = bsdf.sample(c, si, 0.5, mi.Point2f(0.5), hit)
                     ok = hit & (bs.pdf > 0.0) & (_max3(weight) > 0.0)
-                    kids.append((si.spawn_ray(si.to_world(bs.wo)), weight, ok))
+                    kids.append((self._spawn(si, si.to_world(bs.wo)), weight, ok))
             return color, kids
 
         # -- the tree ---------------------------------------------------------
@@ -428,37 +464,58 @@ def register(mi) -> None:
             return L
 
         def _wavefront(self, scene, ray, active):
-            """JIT variants: breadth first, one kernel per level of the tree."""
+            """JIT variants: breadth first, one kernel per level of the tree.
+
+            Down the tree, each level's rays are intersected and shaded at
+            once, and the live children of both lobes are compacted
+            (``dr.compress``) into the next level.  Up the tree, each level's
+            colour becomes local + w_R L_R + w_T L_T, one lobe at a time; a
+            parent has at most one child per lobe, so no two lanes add to
+            the same place and the sums (hence the image) are bit-for-bit
+            repeatable, unlike atomic adds of a whole tree into its pixel."""
             n = dr.width(ray.o)
-            L = dr.zeros(mi.Color3f, n)
-            owner = dr.arange(mi.UInt32, n)
             beta = dr.full(mi.Color3f, 1.0, n)
             alive = mi.Bool(active) | dr.zeros(mi.Bool, n)
+            levels = []  # per level: (local colour, [(parent index, weight, count) per lobe])
             for depth in range(1, self.max_depth + 1):
                 si = scene.ray_intersect(ray, alive)
                 more = depth < self.max_depth
                 color, kids = self.shade(scene, si, ray, alive, more)
-                dr.scatter_reduce(dr.ReduceOp.Add, L, beta * color, owner, alive)
+                color = dr.select(alive, color, 0.0)
                 if not more:
+                    dr.eval(color)
+                    levels.append((color, []))
                     break
                 parts = []
                 for child, weight, ok in kids:
                     b = beta * weight
                     if self.min_weight > 0.0:
                         ok = ok & (_max3(b) >= self.min_weight)
-                    parts.append((child, b, ok))
-                dr.eval(L, parts)
-                picked = [dr.compress(ok) for _, _, ok in parts]
-                if sum(dr.width(p) for p in picked) == 0:
+                    parts.append((child, weight, b, ok))
+                dr.eval(color, parts)
+                picked = [dr.compress(ok) for *_, ok in parts]
+                live = [(part, idx) for part, idx in zip(parts, picked) if dr.width(idx) > 0]
+                edges = [(idx, dr.gather(mi.Color3f, w, idx), dr.width(idx)) for (_, w, _, _), idx in live]
+                levels.append((color, edges))
+                if not live:
                     break
-                rays = [dr.gather(mi.Ray3f, child, idx) for (child, _, _), idx in zip(parts, picked)]
+                rays = [dr.gather(mi.Ray3f, child, idx) for (child, _, _, _), idx in live]
                 ray = mi.Ray3f(_cat3(mi.Point3f, [r.o for r in rays]), _cat3(mi.Vector3f, [r.d for r in rays]))
                 ray.maxt = dr.concat([r.maxt for r in rays])
-                beta = _cat3(mi.Color3f, [dr.gather(mi.Color3f, b, idx) for (_, b, _), idx in zip(parts, picked)])
-                owner = dr.concat([dr.gather(mi.UInt32, owner, idx) for idx in picked])
-                alive = dr.full(mi.Bool, True, dr.width(owner))
-            dr.eval(L)
-            return L
+                beta = _cat3(mi.Color3f, [dr.gather(mi.Color3f, b, idx) for (_, _, b, _), idx in live])
+                alive = dr.full(mi.Bool, True, dr.width(ray.o))
+            # up the tree: each level's colour plus its children's, weighted
+            below = None
+            for color, edges in reversed(levels):
+                value = mi.Color3f(color)
+                offset = 0
+                for idx, weight, count in edges:
+                    child = dr.gather(mi.Color3f, below, dr.arange(mi.UInt32, count) + offset)
+                    dr.scatter_reduce(dr.ReduceOp.Add, value, weight * child, idx)
+                    dr.eval(value)
+                    offset += count
+                below = value
+            return below
 
     mi.register_integrator("whitted", lambda props: WhittedIntegrator(props))
     mi.register_bsdf("phong", lambda props: PhongBSDF(props))

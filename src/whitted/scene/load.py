@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from whitted.errors import InputError
+from whitted.scene.mitsuba_xml import load_mitsuba_xml
 from whitted.scene.model import Scene
 from whitted.scene.nff import load_nff
 from whitted.scene.toml_format import load_toml
@@ -20,7 +21,7 @@ from whitted.scene.toml_format import load_toml
 LOADERS = {
     ".toml": load_toml,  # the project's own format
     ".nff": load_nff,  # Haines' Neutral File Format (the SPD scenes)
-    # ".xml": Mitsuba 3 scene files go here (a separate issue).
+    ".xml": load_mitsuba_xml,  # Mitsuba 3 scene files (a documented subset)
 }
 
 

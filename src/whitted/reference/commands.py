@@ -1,0 +1,112 @@
+"""``whitted compare`` and ``whitted export``: the Mitsuba harness's subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from whitted.errors import InputError
+
+
+def register(subparsers) -> None:
+    from whitted.trace.commands import add_scene_options
+
+    p = subparsers.add_parser(
+        "compare", help="render a scene with the tracer and with Mitsuba 3 and compare them pixel by pixel",
+        description="Same rays by default: the tracer's rays (--aa chooses them) evaluated by both renderers "
+                    "and reduced into pixels the same way.  --native: Mitsuba's own sampling (box filter, "
+                    "--spp samples per pixel) against the tracer's image, judged by the tile-mean Welch test. "
+                    "Writes ours.exr, mitsuba.exr, difference.png, side_by_side.png and figures.json; "
+                    "exits with 1 when the images disagree beyond the tolerance.")
+    add_scene_options(p)
+    p.add_argument("--native", action="store_true", help="Mitsuba's own sampling (mi.render) instead of the same rays")
+    p.add_argument("--spp", type=int, default=256, help="--native: Mitsuba's samples per pixel (default 256)")
+    p.add_argument("--sampler", choices=("independent", "stratified"),
+                   help="--native: Mitsuba's sampler (default independent; stratified without jitter at --spp 1)")
+    p.add_argument("--no-jitter", action="store_true", help="--native, stratified: sample the strata centres")
+    p.add_argument("--tolerance", type=float, default=1e-3,
+                   help="per channel: absolute, relative where brighter than 1 (default 1e-3)")
+    p.add_argument("--max-share", type=float, default=1e-3,
+                   help="share of pixels allowed over the tolerance, on edges only (default 0.001)")
+    p.add_argument("--offset", choices=("shading", "geometric"),
+                   help="where Mitsuba's secondary and shadow rays start: along the shading normal (the "
+                        "tracer's rule, default) or the geometric one (Mitsuba's spawn_ray)")
+    p.add_argument("-o", "--output-dir", metavar="DIR", help="where the images go (default compare-<scene>)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes for the tracer")
+    p.set_defaults(func=cmd_compare)
+
+    p = subparsers.add_parser("export", help="write a scene as a Mitsuba 3 XML file (meshes as PLY beside it)")
+    add_scene_options(p)
+    p.add_argument("-o", "--output", required=True, metavar="XML", help="the .xml file to write")
+    p.add_argument("--integrator", choices=("whitted", "path", "direct"),
+                   help="whitted (the project's, needs its plugins), path or direct (stock Mitsuba); "
+                        "default whitted for classic scenes and scenes with checker textures, else path")
+    p.set_defaults(func=cmd_export)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from whitted.reference import compare
+    from whitted.reference.variant import mitsuba
+    from whitted.trace.commands import antialiasing, load_with_overrides
+    from whitted.trace.render import render_samples
+
+    if args.tolerance <= 0:
+        raise InputError(f"--tolerance must be positive, got {args.tolerance}")
+    if not 0 <= args.max_share <= 1:
+        raise InputError(f"--max-share must be between 0 and 1, got {args.max_share}")
+    if args.spp < 1:
+        raise InputError(f"--spp must be 1 or more, got {args.spp}")
+    scene = load_with_overrides(args)
+    compare.check_supported(scene)
+    if args.offset:
+        from whitted.reference import geometry
+
+        geometry.OFFSET = args.offset
+    if args.native and args.aa == "none" and args.spp > 1:
+        # Mitsuba averages each pixel over its area; one ray through the centre is
+        # not an estimate of that, so the native comparison needs our supersampling
+        args.aa = "supersample:4:jitter"
+        print("--native: the tracer samples the pixels with --aa supersample:4:jitter "
+              "(give --aa to choose, or --spp 1 for pixel centres on both sides)")
+    aa = antialiasing(args)
+    mitsuba()  # choose and print the variant first
+    out = Path(args.output_dir or f"compare-{Path(args.scene).stem}")
+    import time
+
+    start = time.perf_counter()
+    pattern, radiance = render_samples(scene, aa, workers=max(1, args.workers))
+    ours_seconds = time.perf_counter() - start
+    if args.native:
+        sampler = args.sampler or ("stratified" if args.spp == 1 else "independent")
+        variance, ours_spp = None, 1
+        if pattern.name.startswith("supersample"):
+            variance, ours_spp = compare.sample_variance(pattern, radiance)
+        result = compare.native(scene, pattern.reduce(radiance), ours_variance=variance, ours_spp=ours_spp,
+                                spp=args.spp, sampler=sampler, jitter=not args.no_jitter and args.spp > 1,
+                                seed=args.seed, tolerance=args.tolerance, max_share=args.max_share,
+                                seconds_ours=ours_seconds)
+    else:
+        result = compare.same_ray(scene, pattern, tolerance=args.tolerance, max_share=args.max_share,
+                                  ours_radiance=radiance)
+        result.figures["seconds"] = {"ours": ours_seconds, **result.figures["seconds"]}
+    paths = compare.write_outputs(result, out, args.tolerance)
+    print(result.report())
+    print(f"wrote {', '.join(str(p) for p in paths)}")
+    return 0 if result.passed else 1
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from whitted.reference.export import export_xml
+    from whitted.trace.commands import load_with_overrides
+
+    if Path(args.output).suffix.lower() != ".xml":
+        raise InputError(f"the output of export is a Mitsuba .xml file, got {args.output!r}")
+    scene = load_with_overrides(args)
+    try:
+        written = export_xml(scene, args.output, integrator=args.integrator)
+    except ValueError as error:
+        raise InputError(str(error), scene.source or None) from None
+    extra = f" and {len(written) - 1} PLY meshes" if len(written) > 1 else ""
+    print(f"wrote {written[0]}{extra}", file=sys.stdout)
+    return 0

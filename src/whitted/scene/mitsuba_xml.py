@@ -1,0 +1,1017 @@
+"""Loader for Mitsuba 3 XML scene files (a documented subset).
+
+Part of the scene layer: :func:`load_mitsuba_xml` reads a Mitsuba scene file
+into the scene model (:mod:`whitted.scene.model`) without Mitsuba itself.
+The subset:
+
+* ``<default name value>`` and ``$name`` in any attribute; ``<ref id>`` to a
+  BSDF declared earlier (top level, with an ``id``).
+* ``<sensor type="perspective">`` with ``fov`` (or ``focal_length``),
+  ``fov_axis`` (x, y, diagonal, smaller, larger), ``near_clip``/``far_clip``
+  (ignored) and ``to_world``; ``<film type="hdrfilm">`` with ``width`` and
+  ``height`` (other film keys, ``<rfilter>`` and ``<sampler>`` are accepted
+  and ignored: they do not change what a pixel-centre ray sees).
+* ``<transform name="to_world">`` from ``<lookat origin target up>``,
+  ``<translate>``, ``<rotate>``, ``<scale>`` and ``<matrix>``, each applied
+  after the ones before it (Mitsuba's order).
+* shapes ``sphere`` (center, radius), ``rectangle``, ``cube``, ``disk``,
+  ``cylinder`` (p0, p1, radius), ``obj`` and ``ply`` (filename,
+  ``face_normals``), each with ``to_world`` and ``flip_normals``.  A sphere
+  or cylinder takes rotations, translations and uniform scales only; a cube
+  with an axis-aligned ``to_world`` is a box, otherwise 12 triangles; a disk
+  is a polygon of DISK_SEGMENTS sides (the model has no disk).
+* BSDFs ``diffuse`` (reflectance), ``twosided`` (around diffuse or
+  conductor; the project's surfaces are two-sided anyway), ``conductor``
+  (``material="none"``, the ideal mirror, with ``specular_reflectance``),
+  ``dielectric`` (int_ior, ext_ior: numbers or Mitsuba's names), and the
+  project's ``phong`` (the classic model); a shape without a BSDF gets
+  ``diffuse`` 0.5 as in Mitsuba.  Colours are ``<rgb>``, ``<float>`` or a
+  one-value ``<spectrum>`` (for an emitter Mitsuba reads that as the D65
+  illuminant, so it is tinted the same way here); the project's
+  ``whitted_checker`` texture.  The project's surfaces are two-sided: the
+  back of a one-sided Mitsuba BSDF (black in Mitsuba) is shaded here.
+* emitters ``point`` (position or to_world, intensity), ``directional``
+  (direction or to_world, irradiance) and ``constant`` (radiance: the
+  background colour).  ``spot`` is recognised but not loadable yet: the scene
+  model has no spot light.
+* ``<integrator>``: ``whitted`` (max_depth, model, ambient, falloff, shadows,
+  min_weight), ``path`` or ``direct``; ``max_depth`` counts ray segments in
+  Mitsuba (the camera ray is 1), so the scene's max_depth is one less.
+
+A scene with ``phong`` BSDFs uses the classic model, otherwise the physical
+one; mixing them is an error.  Anything outside the subset is an
+:class:`~whitted.errors.InputError` naming the element and its line.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import xml.parsers.expat
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from whitted.errors import InputError
+from whitted.scene.model import (
+    Box,
+    Camera,
+    Checker,
+    ClassicMaterial,
+    Cone,
+    DirectionalLight,
+    Mesh,
+    PhysicalMaterial,
+    PointLight,
+    Polygon,
+    RenderSettings,
+    Scene,
+    SceneObject,
+    Sphere,
+)
+
+DISK_SEGMENTS = 256
+# An emitter's one-value <spectrum> is an illuminant: Mitsuba's RGB variants turn
+# <spectrum value="1"/> into D65 in linear sRGB (unnormalised), measured in 3.9.1.
+# (A <float> or an <rgb> is taken as it is, and a BSDF's <spectrum> is uniform.)
+D65_SRGB = np.array([1.2047939, 0.9482910, 0.9089161])
+DEFAULT_MATERIAL = "(no bsdf)"  # what a shape without a BSDF gets: Mitsuba's diffuse 0.5
+
+# Mitsuba's named indices of refraction (src/core/ior.h).
+IOR_NAMES = {
+    "vacuum": 1.0, "helium": 1.00004, "hydrogen": 1.00013, "air": 1.000277, "carbon dioxide": 1.00045,
+    "water": 1.3330, "acetone": 1.36, "ethanol": 1.361, "carbon tetrachloride": 1.461, "glycerol": 1.4729,
+    "benzene": 1.501, "silicone oil": 1.52045, "bromine": 1.661, "water ice": 1.31, "fused quartz": 1.458,
+    "pyrex": 1.470, "acrylic glass": 1.49, "polypropylene": 1.49, "bk7": 1.5046, "sodium chloride": 1.544,
+    "amber": 1.55, "pet": 1.5750, "diamond": 2.419,
+}
+
+PROPERTY_TAGS = ("float", "integer", "boolean", "string", "rgb", "spectrum", "point", "vector", "transform")
+
+
+# --------------------------------------------------------------------------
+# A small element tree with line numbers (expat reports them, ElementTree does not)
+# --------------------------------------------------------------------------
+
+
+@dataclass
+class Node:
+    tag: str
+    attrib: dict
+    line: int
+    children: list = field(default_factory=list)
+
+    def describe(self) -> str:
+        bits = [self.tag] + [f'{k}="{self.attrib[k]}"' for k in ("type", "name", "id") if k in self.attrib]
+        return "<" + " ".join(bits) + ">"
+
+
+def parse_xml(text: str, file: str) -> Node:
+    root_holder: list[Node] = []
+    stack: list[Node] = []
+    parser = xml.parsers.expat.ParserCreate()
+
+    def start(tag, attrib):
+        node = Node(tag, dict(attrib), parser.CurrentLineNumber)
+        if stack:
+            stack[-1].children.append(node)
+        else:
+            root_holder.append(node)
+        stack.append(node)
+
+    def end(tag):
+        stack.pop()
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    try:
+        parser.Parse(text, True)
+    except xml.parsers.expat.ExpatError as error:
+        raise InputError(f"not well-formed XML: {xml.parsers.expat.ErrorString(error.code)}", file,
+                         error.lineno) from None
+    if not root_holder:
+        raise InputError("empty XML document", file, 1)
+    return root_holder[0]
+
+
+# --------------------------------------------------------------------------
+# Transforms
+# --------------------------------------------------------------------------
+
+
+def _translate(v) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, 3] = v
+    return m
+
+
+def _scale(v) -> np.ndarray:
+    return np.diag([v[0], v[1], v[2], 1.0])
+
+
+def _rotate(axis, degrees) -> np.ndarray:
+    a = np.asarray(axis, float)
+    a = a / np.linalg.norm(a)
+    t = math.radians(degrees)
+    c, s = math.cos(t), math.sin(t)
+    x, y, z = a
+    r = np.array([
+        [c + x * x * (1 - c), x * y * (1 - c) - z * s, x * z * (1 - c) + y * s],
+        [y * x * (1 - c) + z * s, c + y * y * (1 - c), y * z * (1 - c) - x * s],
+        [z * x * (1 - c) - y * s, z * y * (1 - c) + x * s, c + z * z * (1 - c)],
+    ])
+    m = np.eye(4)
+    m[:3, :3] = r
+    return m
+
+
+def _look_at(origin, target, up) -> np.ndarray:
+    """Mitsuba's look_at: camera +z toward the target, +x = left = up x dir."""
+    d = np.asarray(target, float) - origin
+    d = d / np.linalg.norm(d)
+    left = np.cross(up, d)
+    if np.linalg.norm(left) == 0:
+        raise ValueError("'up' is parallel to the viewing direction")
+    left = left / np.linalg.norm(left)
+    new_up = np.cross(d, left)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = left, new_up, d, origin
+    return m
+
+
+def apply_point(m: np.ndarray, p) -> np.ndarray:
+    p = np.asarray(p, float)
+    return (m[:3, :3] @ p.T).T + m[:3, 3]
+
+
+def apply_vector(m: np.ndarray, v) -> np.ndarray:
+    return (m[:3, :3] @ np.asarray(v, float).T).T
+
+
+def apply_normal(m: np.ndarray, n) -> np.ndarray:
+    inv_t = np.linalg.inv(m[:3, :3]).T
+    out = (inv_t @ np.asarray(n, float).T).T
+    return out / np.maximum(np.linalg.norm(out, axis=-1, keepdims=True), 1e-300)
+
+
+def similarity(m: np.ndarray) -> tuple[float, np.ndarray] | None:
+    """(uniform scale, rotation) if m's linear part is a rotation times a scale, else None."""
+    a = m[:3, :3]
+    s = np.cbrt(abs(np.linalg.det(a)))
+    if s == 0 or np.linalg.det(a) < 0:
+        return None
+    r = a / s
+    if np.allclose(r.T @ r, np.eye(3), atol=1e-9):
+        return s, r
+    return None
+
+
+# --------------------------------------------------------------------------
+# The reader
+# --------------------------------------------------------------------------
+
+
+class _Reader:
+    def __init__(self, file: str):
+        self.file = file
+        self.folder = Path(file).parent
+        self.defaults: dict[str, str] = {}
+        self.bsdfs: dict[str, tuple] = {}  # id -> (material name, material, kind)
+        self.materials: dict = {}
+        self.objects: list[SceneObject] = []
+        self.lights: list = []
+        self.camera: Camera | None = None
+        self.settings = RenderSettings()
+        self.model: str | None = None
+        self.model_node: Node | None = None
+        self.integrator_model: str | None = None
+        self.falloff_ids: set[str] = set()
+        self.ambient = np.zeros(3)
+        self.counter = 0
+
+    # -- helpers ------------------------------------------------------------
+
+    def error(self, node: Node, message: str) -> InputError:
+        return InputError(f"{node.describe()}: {message}", self.file, node.line)
+
+    def attr(self, node: Node, key: str, default=None, required=False):
+        if key not in node.attrib:
+            if required:
+                raise self.error(node, f"missing attribute '{key}'")
+            return default
+        value = node.attrib[key]
+
+        def substitute(m):
+            name = m.group(1)
+            if name not in self.defaults:
+                raise self.error(node, f"'${name}' has no <default name=\"{name}\" ...>")
+            return self.defaults[name]
+
+        return re.sub(r"\$([A-Za-z_][A-Za-z0-9_]*)", substitute, value)
+
+    def numbers(self, node: Node, text: str, what: str) -> list[float]:
+        try:
+            return [float(x) for x in re.split(r"[,\s]+", text.strip()) if x]
+        except ValueError:
+            raise self.error(node, f"{what} must be numbers, got '{text}'") from None
+
+    def triple(self, node: Node, key="value", required=True) -> np.ndarray:
+        """x/y/z attributes or a 'value' of 1 or 3 numbers."""
+        if key in node.attrib:
+            values = self.numbers(node, self.attr(node, key), f"'{key}'")
+            if len(values) == 1:
+                values = values * 3
+            if len(values) != 3:
+                raise self.error(node, f"'{key}' needs 1 or 3 numbers, got {len(values)}")
+            return np.array(values)
+        if any(k in node.attrib for k in "xyz"):
+            return np.array([float(self.number_text(node, self.attr(node, k, "0"), k)) for k in "xyz"])
+        if required:
+            raise self.error(node, f"missing attribute '{key}' (or x, y, z)")
+        return None
+
+    def number_text(self, node, text, what):
+        try:
+            return float(text)
+        except ValueError:
+            raise self.error(node, f"'{what}' must be a number, got '{text}'") from None
+
+    def check_children(self, node: Node, allowed: tuple) -> None:
+        for child in node.children:
+            if child.tag not in allowed:
+                raise self.error(child, f"not supported inside {node.describe()} "
+                                        f"(the supported subset: {', '.join(allowed)})")
+
+    def properties(self, node: Node, allowed: dict, nested: tuple = ()) -> tuple[dict, list[Node]]:
+        """Named properties of an element: {name: (node, value)}; allowed maps names to tags.
+        Children with tags in ``nested`` are returned separately."""
+        props, others = {}, []
+        for child in node.children:
+            if child.tag in nested:
+                others.append(child)
+                continue
+            if child.tag == "default":
+                raise self.error(child, "<default> belongs at the top level of the scene")
+            if child.tag not in PROPERTY_TAGS:
+                raise self.error(child, f"not supported inside {node.describe()}")
+            name = self.attr(child, "name", required=True)
+            if name not in allowed:
+                known = ", ".join(sorted(allowed)) or "none"
+                raise self.error(child, f"'{name}' is not supported for {node.describe()} (supported: {known})")
+            tags = allowed[name]
+            if child.tag not in tags:
+                raise self.error(child, f"'{name}' must be given as {' or '.join('<' + t + '>' for t in tags)}")
+            if name in props:
+                raise self.error(child, f"'{name}' given twice")
+            props[name] = (child, self.value(child))
+        return props, others
+
+    def value(self, node: Node):
+        tag = node.tag
+        if tag == "transform":
+            return self.transform(node)
+        if tag in ("float",):
+            return self.number_text(node, self.attr(node, "value", required=True), "value")
+        if tag == "integer":
+            text = self.attr(node, "value", required=True)
+            try:
+                return int(text)
+            except ValueError:
+                raise self.error(node, f"'value' must be an integer, got '{text}'") from None
+        if tag == "boolean":
+            text = self.attr(node, "value", required=True).lower()
+            if text not in ("true", "false"):
+                raise self.error(node, f"'value' must be true or false, got '{text}'")
+            return text == "true"
+        if tag == "string":
+            return self.attr(node, "value", required=True)
+        if tag in ("rgb", "point", "vector"):
+            return self.triple(node)
+        if tag == "spectrum":
+            text = self.attr(node, "value", required=True)
+            if ":" in text:
+                raise self.error(node, "spectra given as wavelength:value pairs are not supported; use <rgb>")
+            values = self.numbers(node, text, "'value'")
+            if len(values) != 1:
+                raise self.error(node, "a <spectrum> must be one number here; use <rgb> for colours")
+            return np.full(3, values[0])
+        raise self.error(node, "unsupported property")
+
+    def transform(self, node: Node) -> np.ndarray:
+        m = np.eye(4)
+        for child in node.children:
+            if child.tag == "translate":
+                op = _translate(self.triple(child))
+            elif child.tag == "scale":
+                op = _scale(self.triple(child))
+            elif child.tag == "rotate":
+                angle = self.number_text(child, self.attr(child, "angle", required=True), "angle")
+                axis = self.triple(child, "axis", required=False)
+                if axis is None:
+                    axis = self.triple(child)
+                if np.linalg.norm(axis) == 0:
+                    raise self.error(child, "the rotation axis is zero")
+                op = _rotate(axis, angle)
+            elif child.tag == "matrix":
+                values = self.numbers(child, self.attr(child, "value", required=True), "'value'")
+                if len(values) == 9:
+                    op = np.eye(4)
+                    op[:3, :3] = np.array(values).reshape(3, 3)
+                elif len(values) == 16:
+                    op = np.array(values).reshape(4, 4)
+                else:
+                    raise self.error(child, f"a matrix needs 9 or 16 numbers, got {len(values)}")
+            elif child.tag == "lookat":
+                origin = self.triple(child, "origin")
+                target = self.triple(child, "target")
+                up = self.triple(child, "up", required=False)
+                if up is None:
+                    up = np.array([0.0, 1.0, 0.0])
+                if np.array_equal(origin, target):
+                    raise self.error(child, "origin and target are the same point")
+                try:
+                    op = _look_at(origin, target, up)
+                except ValueError as e:
+                    raise self.error(child, str(e)) from None
+            else:
+                raise self.error(child, "not supported inside <transform> "
+                                        "(the subset: translate, rotate, scale, matrix, lookat)")
+            m = op @ m
+        return m
+
+    def colour(self, props: dict, key: str, default) -> np.ndarray:
+        if key not in props:
+            return np.asarray(default, float) * np.ones(3)
+        node, value = props[key]
+        value = np.asarray(value, float) * np.ones(3)
+        if np.any(value < 0) or not np.all(np.isfinite(value)):
+            raise self.error(node, f"'{key}' must be finite and >= 0")
+        return value
+
+    # -- top level ----------------------------------------------------------
+
+    def read(self, root: Node) -> Scene:
+        if root.tag != "scene":
+            raise self.error(root, "the root element must be <scene>")
+        for node in root.children:
+            if node.tag == "default":
+                name = self.attr(node, "name", required=True)
+                self.defaults.setdefault(name, self.attr(node, "value", required=True))
+            elif node.tag == "integrator":
+                self.integrator(node)
+            elif node.tag == "sensor":
+                self.sensor(node)
+            elif node.tag == "bsdf":
+                ident = self.attr(node, "id")
+                if not ident:
+                    raise self.error(node, "a top-level <bsdf> needs an 'id' to be referenced by")
+                self.bsdfs[ident] = self.bsdf(node, ident)
+            elif node.tag == "shape":
+                self.shape(node)
+            elif node.tag == "emitter":
+                self.emitter(node)
+            elif node.tag in ("texture",):
+                raise self.error(node, "top-level textures are not supported; put the texture inside its BSDF")
+            else:
+                raise self.error(node, "not supported at the top level of the scene (the subset: default, "
+                                       "integrator, sensor, bsdf, shape, emitter)")
+        if self.camera is None:
+            raise InputError("no <sensor> in the scene", self.file, None)
+        model = self.model or self.integrator_model or "physical"
+        if self.integrator_model and self.model and self.integrator_model != self.model:
+            raise self.error(self.model_node, f"the integrator asks for the {self.integrator_model} model, "
+                                              f"but this BSDF belongs to the {self.model} model")
+        self.settings.model = model
+        if model == "classic":
+            self.settings.ambient = self.ambient
+            for light in self.lights:
+                if isinstance(light, PointLight):
+                    light.falloff = light.name in self.falloff_ids
+        # shapes without a BSDF: Mitsuba's default diffuse 0.5 (physical) -- or phong's defaults
+        if DEFAULT_MATERIAL in self.materials:
+            self.materials[DEFAULT_MATERIAL] = (
+                PhysicalMaterial(kind="diffuse", name=DEFAULT_MATERIAL) if model == "physical"
+                else ClassicMaterial(color=np.full(3, 0.5), name=DEFAULT_MATERIAL))
+        return Scene(camera=self.camera, lights=self.lights, materials=self.materials,
+                     objects=self.objects, settings=self.settings, source=self.file)
+
+    def integrator(self, node: Node) -> None:
+        kind = self.attr(node, "type", required=True)
+        if kind == "whitted":
+            allowed = {"max_depth": ("integer",), "model": ("string",), "ambient": ("rgb", "float", "spectrum"),
+                       "falloff": ("string",), "shadows": ("boolean",), "min_weight": ("float",),
+                       "moments": ("boolean",), "offset": ("string",)}
+        elif kind == "path":
+            allowed = {"max_depth": ("integer",), "rr_depth": ("integer",), "hide_emitters": ("boolean",)}
+        elif kind == "direct":
+            allowed = {"shading_samples": ("integer",), "emitter_samples": ("integer",),
+                       "bsdf_samples": ("integer",), "hide_emitters": ("boolean",)}
+        else:
+            raise self.error(node, "the subset's integrators are whitted, path and direct")
+        props, _ = self.properties(node, allowed)
+        s = self.settings
+        if kind == "direct":
+            s.max_depth = 0
+        elif "max_depth" in props:
+            pnode, depth = props["max_depth"]
+            if depth < 1:
+                raise self.error(pnode, f"max_depth {depth} has no Whitted equivalent: give the number of ray "
+                                        "segments (1 = camera ray only)")
+            s.max_depth = depth - 1
+        elif kind == "whitted":
+            s.max_depth = 5
+        if kind == "whitted":
+            if "model" in props:
+                pnode, model = props["model"]
+                if model not in ("classic", "physical"):
+                    raise self.error(pnode, f"model must be classic or physical, got '{model}'")
+                self.integrator_model = model
+            if "ambient" in props:
+                self.ambient = self.colour(props, "ambient", 0.0)
+            if "falloff" in props:
+                self.falloff_ids = {x.strip() for x in props["falloff"][1].split(",") if x.strip()}
+            if "shadows" in props and not props["shadows"][1]:
+                s.stage = "local"
+            if "min_weight" in props:
+                s.min_weight = float(props["min_weight"][1])
+
+    def sensor(self, node: Node) -> None:
+        if self.camera is not None:
+            raise self.error(node, "a second <sensor>; the tracer renders one camera")
+        if self.attr(node, "type", required=True) != "perspective":
+            raise self.error(node, "only the 'perspective' sensor is supported")
+        allowed = {"fov": ("float",), "fov_axis": ("string",), "to_world": ("transform",),
+                   "near_clip": ("float",), "far_clip": ("float",), "focal_length": ("string", "float")}
+        props, nested = self.properties(node, allowed, nested=("film", "sampler"))
+        width, height = 768, 576  # hdrfilm's defaults
+        for child in nested:
+            if child.tag == "film":
+                if self.attr(child, "type", required=True) != "hdrfilm":
+                    raise self.error(child, "only the 'hdrfilm' film is supported")
+                fprops, _ = self.properties(child, {
+                    "width": ("integer",), "height": ("integer",), "pixel_format": ("string",),
+                    "component_format": ("string",), "file_format": ("string",), "banner": ("boolean",),
+                    "sample_border": ("boolean",)}, nested=("rfilter",))
+                for key in ("width", "height"):
+                    if key in fprops:
+                        pnode, v = fprops[key]
+                        if v < 1:
+                            raise self.error(pnode, f"'{key}' must be a positive number of pixels")
+                width = fprops["width"][1] if "width" in fprops else width
+                height = fprops["height"][1] if "height" in fprops else height
+            # a <sampler> (and the film's <rfilter>) changes Mitsuba's sampling, not the scene
+        self.settings.width, self.settings.height = int(width), int(height)
+        aspect = width / height
+        axis = props["fov_axis"][1] if "fov_axis" in props else "x"
+        if axis not in ("x", "y", "diagonal", "smaller", "larger"):
+            raise self.error(props["fov_axis"][0], f"fov_axis must be x, y, diagonal, smaller or larger, got '{axis}'")
+        if "fov" in props:
+            fov = props["fov"][1]
+            if not 0 < fov < 180:
+                raise self.error(props["fov"][0], f"fov must be between 0 and 180 degrees, got {fov:g}")
+        else:
+            focal = 50.0
+            if "focal_length" in props:
+                pnode, text = props["focal_length"]
+                try:
+                    focal = float(str(text).lower().removesuffix("mm"))
+                except ValueError:
+                    raise self.error(pnode, f"focal_length must be like '50mm', got '{text}'") from None
+            fov = math.degrees(2 * math.atan(math.hypot(36, 24) / (2 * focal)))
+            axis = "diagonal"
+        t = math.tan(math.radians(fov) / 2)
+        if axis == "smaller":
+            axis = "x" if aspect <= 1 else "y"
+        elif axis == "larger":
+            axis = "x" if aspect >= 1 else "y"
+        if axis == "y":
+            fov_x = 2 * math.atan(t * aspect)
+        elif axis == "diagonal":
+            fov_x = 2 * math.atan(t / math.sqrt(1 + 1 / aspect ** 2))
+        else:
+            fov_x = math.radians(fov)
+        m = props["to_world"][1] if "to_world" in props else np.eye(4)
+        eye = apply_point(m, [0, 0, 0])
+        forward, up, left = apply_vector(m, [0, 0, 1]), apply_vector(m, [0, 1, 0]), apply_vector(m, [1, 0, 0])
+        lengths = [np.linalg.norm(v) for v in (forward, up, left)]
+        where = props["to_world"][0] if "to_world" in props else node
+        if not np.allclose(lengths, 1.0, atol=1e-6):
+            raise self.error(where, "the camera's to_world must not scale (Mitsuba rejects it too)")
+        if np.dot(np.cross(up, forward), left) < 0:
+            raise self.error(where, "the camera's to_world mirrors the image")
+        self.camera = Camera(eye=eye, look_at=eye + forward, up=up, fov=math.degrees(fov_x), fov_axis="x",
+                             fov_between="edges")
+
+    # -- materials ----------------------------------------------------------
+
+    def set_model(self, model: str, node: Node) -> None:
+        if self.model is None:
+            self.model, self.model_node = model, node
+        elif self.model != model:
+            raise self.error(node, f"a {model}-model BSDF in a scene whose BSDFs so far are {self.model}-model "
+                                   "(phong is the classic model; diffuse, conductor, dielectric the physical one)")
+
+    def texture_or_colour(self, props: dict, textures: list[Node], key: str, default):
+        """A colour property, or a whitted_checker texture given as <texture name=key>."""
+        for t in textures:
+            if self.attr(t, "name") == key:
+                if self.attr(t, "type", required=True) != "whitted_checker":
+                    raise self.error(t, "the only supported texture is the project's 'whitted_checker'")
+                tprops, _ = self.properties(t, {"color_a": ("rgb", "float", "spectrum"),
+                                                "color_b": ("rgb", "float", "spectrum"), "size": ("float",)})
+                size = tprops["size"][1] if "size" in tprops else 1.0
+                if size <= 0:
+                    raise self.error(tprops["size"][0], "size must be positive")
+                checker = Checker(self.colour(tprops, "color_a", 0.8), self.colour(tprops, "color_b", 0.2), size)
+                return checker.color_a, checker
+            raise self.error(t, f"a texture named '{self.attr(t, 'name')}' is not supported here")
+        return self.colour(props, key, default), None
+
+    def bsdf(self, node: Node, ident: str | None = None) -> tuple:
+        """(material name, material) for a <bsdf>, registered in self.materials."""
+        kind = self.attr(node, "type", required=True)
+        self.counter += 1
+        name = ident or f"{kind}@{node.line}"
+        if kind == "twosided":
+            inner = [c for c in node.children if c.tag in ("bsdf", "ref")]
+            if len(inner) != 1 or len(node.children) != 1:
+                raise self.error(node, "twosided takes exactly one nested <bsdf> (or <ref>)")
+            child = inner[0]
+            if child.tag == "ref":
+                _, material = self.reference(child)
+            else:
+                if self.attr(child, "type") not in ("diffuse", "conductor"):
+                    raise self.error(child, "the subset's twosided wraps diffuse or conductor")
+                _, material = self.bsdf(child)
+                self.materials.pop(_, None)
+            self.materials[name] = material
+            return name, material
+        textures = [c for c in node.children if c.tag == "texture"]
+        if kind == "diffuse":
+            props, _ = self.properties(node, {"reflectance": ("rgb", "float", "spectrum")}, nested=("texture",))
+            reflectance, checker = self.texture_or_colour(props, textures, "reflectance", 0.5)
+            self.set_model("physical", node)
+            material = PhysicalMaterial(kind="diffuse", reflectance=reflectance, texture=checker, name=name)
+        elif kind == "conductor":
+            props, _ = self.properties(node, {"material": ("string",), "specular_reflectance": ("rgb", "float", "spectrum")})
+            if "material" in props and props["material"][1] != "none":
+                raise self.error(props["material"][0], "only material=\"none\" (the ideal mirror) is supported; "
+                                                       "the tracer's mirror has no metal Fresnel")
+            self.set_model("physical", node)
+            material = PhysicalMaterial(kind="mirror", specular_reflectance=self.colour(props, "specular_reflectance", 1.0),
+                                        name=name)
+        elif kind == "dielectric":
+            props, _ = self.properties(node, {"int_ior": ("float", "string"), "ext_ior": ("float", "string"),
+                                              "specular_reflectance": ("rgb", "float", "spectrum"),
+                                              "specular_transmittance": ("rgb", "float", "spectrum")})
+            for key in ("specular_reflectance", "specular_transmittance"):
+                if key in props and not np.allclose(props[key][1], 1.0):
+                    raise self.error(props[key][0], f"{key} other than 1 is not supported")
+            iors = {}
+            for key, default in (("int_ior", "bk7"), ("ext_ior", "air")):
+                value = props[key][1] if key in props else default
+                if isinstance(value, str):
+                    if value.lower() not in IOR_NAMES:
+                        raise self.error(props[key][0], f"unknown index of refraction '{value}' "
+                                                        f"(known: {', '.join(sorted(IOR_NAMES))})")
+                    value = IOR_NAMES[value.lower()]
+                if value <= 0:
+                    raise self.error(props[key][0], f"{key} must be positive")
+                iors[key] = float(value)
+            self.set_model("physical", node)
+            material = PhysicalMaterial(kind="glass", int_ior=iors["int_ior"], ext_ior=iors["ext_ior"], name=name)
+        elif kind == "phong":
+            numbers = ("ka", "kd", "ks", "shininess", "coef_refl", "coef_trans", "ior")
+            allowed = {k: ("float",) for k in numbers}
+            allowed["color"] = ("rgb", "float", "spectrum")
+            allowed["normalized"] = ("boolean",)
+            props, _ = self.properties(node, allowed, nested=("texture",))
+            if "normalized" in props and props["normalized"][1]:
+                raise self.error(props["normalized"][0], "the tracer's classic model is the unnormalised Phong")
+            color, checker = self.texture_or_colour(props, textures, "color", 0.5)
+            values = {k: float(props[k][1]) for k in numbers if k in props}
+            for k, v in values.items():
+                if v < 0 or not math.isfinite(v):  # ior 0: an opaque NFF fill, as the NFF loader keeps it
+                    raise self.error(props[k][0], f"'{k}' must be a finite number >= 0")
+            self.set_model("classic", node)
+            material = ClassicMaterial(color=color, texture=checker, name=name, **values)
+        else:
+            raise self.error(node, "the subset's BSDFs are diffuse, twosided, conductor, dielectric and phong")
+        self.materials[name] = material
+        return name, material
+
+    def reference(self, node: Node) -> tuple:
+        ident = self.attr(node, "id", required=True)
+        if ident not in self.bsdfs:
+            raise self.error(node, f"no BSDF with id '{ident}' declared before this point")
+        return self.bsdfs[ident]
+
+    # -- shapes -------------------------------------------------------------
+
+    def shape(self, node: Node) -> None:
+        kind = self.attr(node, "type", required=True)
+        common = {"to_world": ("transform",), "flip_normals": ("boolean",)}
+        specific = {
+            "sphere": {"center": ("point",), "radius": ("float",)},
+            "rectangle": {},
+            "cube": {},
+            "disk": {},
+            "cylinder": {"p0": ("point",), "p1": ("point",), "radius": ("float",)},
+            "obj": {"filename": ("string",), "face_normals": ("boolean",)},
+            "ply": {"filename": ("string",), "face_normals": ("boolean",)},
+        }
+        if kind not in specific:
+            raise self.error(node, f"unsupported shape type; the subset: {', '.join(specific)}")
+        props, nested = self.properties(node, {**common, **specific[kind]}, nested=("bsdf", "ref", "emitter"))
+        material = None
+        for child in nested:
+            if child.tag == "emitter":
+                raise self.error(child, "area emitters are not supported (the tracer's lights are point and directional)")
+            if material is not None:
+                raise self.error(child, "a shape takes one BSDF")
+            material = self.reference(child)[0] if child.tag == "ref" else self.bsdf(child)[0]
+        if material is None:
+            material = DEFAULT_MATERIAL
+            self.materials.setdefault(DEFAULT_MATERIAL, None)
+        m = props["to_world"][1] if "to_world" in props else np.eye(4)
+        where_m = props["to_world"][0] if "to_world" in props else node
+        flip = "flip_normals" in props and props["flip_normals"][1]
+        if abs(np.linalg.det(m[:3, :3])) < 1e-300:
+            raise self.error(where_m, "to_world is singular")
+        name = self.attr(node, "id") or f"{kind} {len(self.objects) + 1}"
+
+        def add(shape):
+            self.objects.append(SceneObject(shape=shape, material=material, name=name, where=f"{self.file}:{node.line}"))
+
+        if kind in ("sphere", "cylinder"):
+            sim = similarity(m)
+            if sim is None:
+                raise self.error(where_m, f"a {kind}'s to_world may only rotate, translate and scale uniformly")
+            scale = sim[0]
+            if flip:
+                raise self.error(props["flip_normals"][0], f"flip_normals on a {kind} is not supported")
+        if kind == "sphere":
+            center = props["center"][1] if "center" in props else np.zeros(3)
+            radius = props["radius"][1] if "radius" in props else 1.0
+            if radius <= 0:
+                raise self.error(props["radius"][0], "radius must be positive")
+            add(Sphere(center=apply_point(m, center), radius=radius * scale))
+        elif kind == "cylinder":
+            p0 = props["p0"][1] if "p0" in props else np.zeros(3)
+            p1 = props["p1"][1] if "p1" in props else np.array([0.0, 0.0, 1.0])
+            radius = props["radius"][1] if "radius" in props else 1.0
+            if radius <= 0:
+                raise self.error(props["radius"][0], "radius must be positive")
+            if np.array_equal(p0, p1):
+                raise self.error(node, "p0 and p1 are the same point")
+            r = radius * scale
+            add(Cone(base=apply_point(m, p0), base_radius=r, apex=apply_point(m, p1), apex_radius=r))
+        elif kind == "rectangle":
+            v = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], float)
+            v = apply_point(m, v)
+            add(Polygon(vertices=v[::-1].copy() if flip else v))
+        elif kind == "disk":
+            phi = 2 * np.pi * np.arange(DISK_SEGMENTS) / DISK_SEGMENTS
+            v = apply_point(m, np.stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)], axis=1))
+            add(Polygon(vertices=v[::-1].copy() if flip else v))
+        elif kind == "cube":
+            a = m[:3, :3]
+            axis_aligned = np.count_nonzero(np.abs(a) > 1e-12 * np.abs(a).max()) == 3 and \
+                np.all(np.count_nonzero(np.abs(a) > 1e-12 * np.abs(a).max(), axis=0) == 1)
+            if axis_aligned and not flip:
+                corners = apply_point(m, np.array([[-1, -1, -1], [1, 1, 1]], float))
+                add(Box(lo=corners.min(axis=0), hi=corners.max(axis=0)))
+            else:
+                v, f = _cube_mesh()
+                v = apply_point(m, v)
+                if np.linalg.det(a) < 0:
+                    f = f[:, ::-1]
+                add(Mesh(vertices=v, faces=f[:, ::-1].copy() if flip else f))
+        else:  # obj, ply
+            if "filename" not in props:
+                raise self.error(node, "missing the 'filename' property")
+            fnode, relative = props["filename"]
+            path = self.folder / relative
+            if not path.is_file():
+                raise self.error(fnode, f"mesh file not found: {relative} (looked for {path})")
+            if kind == "obj":
+                from whitted.scene.obj import load_obj
+
+                mesh = load_obj(path)
+            else:
+                mesh = load_ply(path)
+            face_normals = "face_normals" in props and props["face_normals"][1]
+            v = apply_point(m, mesh.vertices)
+            f = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
+            mirrored = np.linalg.det(m[:3, :3]) < 0
+            if mirrored:
+                f = f[:, ::-1]
+            normals = None
+            if not face_normals:
+                if mesh.normals is not None:
+                    normals = apply_normal(m, mesh.normals)
+                else:
+                    normals = vertex_normals(v, f)  # Mitsuba smooths meshes without normals
+            if flip:
+                f = f[:, ::-1]
+                normals = None if normals is None else -normals
+            add(Mesh(vertices=v, faces=f.copy(), normals=normals, source=str(path)))
+
+    # -- emitters -----------------------------------------------------------
+
+    def emitter_colour(self, props: dict, key: str, default) -> np.ndarray:
+        value = self.colour(props, key, default)
+        if key in props and props[key][0].tag == "spectrum":
+            value = value * D65_SRGB
+        return value
+
+    def emitter(self, node: Node) -> None:
+        kind = self.attr(node, "type", required=True)
+        ident = self.attr(node, "id") or f"light {len(self.lights) + 1}"
+        if kind == "point":
+            props, _ = self.properties(node, {"position": ("point",), "to_world": ("transform",),
+                                              "intensity": ("rgb", "float", "spectrum")})
+            if "position" in props and "to_world" in props:
+                raise self.error(node, "give 'position' or 'to_world', not both")
+            if "position" in props:
+                position = props["position"][1]
+            elif "to_world" in props:
+                position = apply_point(props["to_world"][1], [0, 0, 0])
+            else:
+                position = np.zeros(3)
+            self.lights.append(PointLight(position=np.asarray(position, float),
+                                          intensity=self.emitter_colour(props, "intensity", 1.0), name=ident))
+        elif kind == "directional":
+            props, _ = self.properties(node, {"direction": ("vector",), "to_world": ("transform",),
+                                              "irradiance": ("rgb", "float", "spectrum")})
+            if "direction" in props and "to_world" in props:
+                raise self.error(node, "give 'direction' or 'to_world', not both")
+            if "direction" in props:
+                d = props["direction"][1]
+            elif "to_world" in props:
+                d = apply_vector(props["to_world"][1], [0, 0, 1])
+            else:
+                d = np.array([0.0, 0.0, 1.0])
+            if np.linalg.norm(d) == 0:
+                raise self.error(node, "the direction is zero")
+            self.lights.append(DirectionalLight(direction=np.asarray(d, float) / np.linalg.norm(d),
+                                                intensity=self.emitter_colour(props, "irradiance", 1.0), name=ident))
+        elif kind == "constant":
+            props, _ = self.properties(node, {"radiance": ("rgb", "float", "spectrum")})
+            self.settings.background = self.emitter_colour(props, "radiance", 1.0)
+        elif kind == "spot":
+            raise self.error(node, "spot lights are part of the Mitsuba subset, but the scene model has no spot "
+                                   "light yet, so the tracer cannot render one")
+        else:
+            raise self.error(node, "the subset's emitters are point, directional, spot and constant")
+
+
+def _cube_mesh() -> tuple[np.ndarray, np.ndarray]:
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    faces = []
+    for a, b, c, d in quads:
+        faces += [(a, b, c), (a, c, d)]
+    return corners, np.array(faces, dtype=np.int64)
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Vertex normals as Mitsuba computes them for a mesh without normals:
+    the unit face normals, each weighted by the face's angle at the vertex."""
+    v = np.asarray(vertices, float)
+    p = [v[faces[:, k]] for k in range(3)]
+    face_n = np.cross(p[1] - p[0], p[2] - p[0])
+    length = np.linalg.norm(face_n, axis=1, keepdims=True)
+    face_n = np.where(length > 0, face_n / np.maximum(length, 1e-300), 0.0)
+    n = np.zeros_like(v)
+    for k in range(3):
+        a, b = p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]
+        denom = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+        cos = np.divide(np.einsum("ij,ij->i", a, b), denom, out=np.ones(len(a)), where=denom > 0)
+        np.add.at(n, faces[:, k], face_n * np.arccos(np.clip(cos, -1.0, 1.0))[:, None])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.where(length > 0, n / np.maximum(length, 1e-300), 0.0)
+
+
+# --------------------------------------------------------------------------
+# PLY
+# --------------------------------------------------------------------------
+
+_PLY_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+    "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}
+
+
+def _triangle_list(el: dict, body: bytes, offset: int, endian: str) -> bool:
+    """Is the element one list property whose every row has 3 entries?"""
+    if len(el["props"]) != 1 or el["props"][0][1] != "list" or el["count"] == 0:
+        return False
+    prop = el["props"][0]
+    ct, it = np.dtype(endian + _PLY_TYPES[prop[2]]), np.dtype(endian + _PLY_TYPES[prop[3]])
+    size = ct.itemsize + 3 * it.itemsize
+    if len(body) < offset + size * el["count"]:
+        return False
+    dtype = np.dtype([("n", ct), ("i", it, 3)])
+    counts = np.frombuffer(body, dtype=dtype, count=el["count"], offset=offset)["n"]
+    return bool(np.all(counts == 3))
+
+
+def load_ply(path) -> Mesh:
+    """Read a PLY mesh (ascii or binary): vertices x y z, optional normals
+    nx ny nz, faces as vertex_indices lists (polygons become fans)."""
+    file = str(path)
+    data = Path(path).read_bytes()
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        raise InputError("not a PLY file (no 'ply' ... 'end_header' header)", file, 1)
+    newline = data.find(b"\n", end)
+    header = data[:end].decode("ascii", "replace").splitlines()
+    body = data[newline + 1:]
+    fmt, elements = None, []
+    for number, line in enumerate(header, start=1):
+        words = line.split()
+        if not words or words[0] in ("ply", "comment", "obj_info"):
+            continue
+        if words[0] == "format":
+            fmt = words[1]
+        elif words[0] == "element":
+            elements.append({"name": words[1], "count": int(words[2]), "props": [], "line": number})
+        elif words[0] == "property":
+            if not elements:
+                raise InputError("a property before any element", file, number)
+            if words[1] == "list":
+                if words[2] not in _PLY_TYPES or words[3] not in _PLY_TYPES:
+                    raise InputError(f"unknown PLY type in '{line}'", file, number)
+                elements[-1]["props"].append((words[4], "list", words[2], words[3]))
+            else:
+                if words[1] not in _PLY_TYPES:
+                    raise InputError(f"unknown PLY type '{words[1]}'", file, number)
+                elements[-1]["props"].append((words[2], words[1]))
+    if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
+        raise InputError(f"unsupported PLY format '{fmt}'", file, 2)
+    endian = "<" if fmt == "binary_little_endian" else ">"
+    values: dict = {}
+    if fmt == "ascii":
+        tokens = body.decode("ascii", "replace").split()
+        pos = 0
+        for el in elements:
+            rows = []
+            for _ in range(el["count"]):
+                row = []
+                for prop in el["props"]:
+                    if prop[1] == "list":
+                        k = int(tokens[pos])
+                        row.append([float(t) for t in tokens[pos + 1: pos + 1 + k]])
+                        pos += 1 + k
+                    else:
+                        row.append(float(tokens[pos]))
+                        pos += 1
+                rows.append(row)
+            values[el["name"]] = (el, rows)
+    else:
+        offset = 0
+        for el in elements:
+            if all(p[1] != "list" for p in el["props"]):
+                dtype = np.dtype([(p[0], endian + _PLY_TYPES[p[1]]) for p in el["props"]])
+                arr = np.frombuffer(body, dtype=dtype, count=el["count"], offset=offset)
+                offset += dtype.itemsize * el["count"]
+                values[el["name"]] = (el, arr)
+            elif _triangle_list(el, body, offset, endian):
+                # the common case: only a list of 3 indices (fast path, no Python loop)
+                prop = el["props"][0]
+                dtype = np.dtype([("n", endian + _PLY_TYPES[prop[2]]), ("i", endian + _PLY_TYPES[prop[3]], 3)])
+                arr = np.frombuffer(body, dtype=dtype, count=el["count"], offset=offset)
+                offset += dtype.itemsize * el["count"]
+                values[el["name"]] = (el, [[row] for row in arr["i"].tolist()])
+            else:
+                rows = []
+                for _ in range(el["count"]):
+                    row = []
+                    for prop in el["props"]:
+                        if prop[1] == "list":
+                            ct = np.dtype(endian + _PLY_TYPES[prop[2]])
+                            it = np.dtype(endian + _PLY_TYPES[prop[3]])
+                            k = int(np.frombuffer(body, ct, 1, offset)[0])
+                            offset += ct.itemsize
+                            row.append(np.frombuffer(body, it, k, offset).tolist())
+                            offset += it.itemsize * k
+                        else:
+                            t = np.dtype(endian + _PLY_TYPES[prop[1]])
+                            row.append(float(np.frombuffer(body, t, 1, offset)[0]))
+                            offset += t.itemsize
+                    rows.append(row)
+                values[el["name"]] = (el, rows)
+    if "vertex" not in values or "face" not in values:
+        raise InputError("a PLY mesh needs 'vertex' and 'face' elements", file, 1)
+    el, vdata = values["vertex"]
+    names = [p[0] for p in el["props"]]
+
+    def column(name):
+        if isinstance(vdata, np.ndarray):
+            return np.asarray(vdata[name], float)
+        return np.array([row[names.index(name)] for row in vdata], float)
+
+    if not all(k in names for k in "xyz"):
+        raise InputError("PLY vertices need x, y and z", file, el["line"])
+    vertices = np.stack([column("x"), column("y"), column("z")], axis=1)
+    normals = np.stack([column(k) for k in ("nx", "ny", "nz")], axis=1) if all(k in names for k in ("nx", "ny", "nz")) else None
+    fel, fdata = values["face"]
+    fnames = [p[0] for p in fel["props"]]
+    key = "vertex_indices" if "vertex_indices" in fnames else "vertex_index" if "vertex_index" in fnames else None
+    if key is None:
+        raise InputError("PLY faces need a 'vertex_indices' list", file, fel["line"])
+    faces = []
+    for row in fdata:
+        idx = [int(i) for i in row[fnames.index(key)]]
+        faces += [(idx[0], idx[j], idx[j + 1]) for j in range(1, len(idx) - 1)]
+    faces = np.array(faces, dtype=np.int64).reshape(-1, 3)
+    if faces.size and (faces.min() < 0 or faces.max() >= len(vertices)):
+        raise InputError("PLY faces index vertices that do not exist", file, fel["line"])
+    if normals is not None:
+        normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    return Mesh(vertices=vertices, faces=faces, normals=normals, source=file)
+
+
+def save_ply(path, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray | None = None) -> None:
+    """Write a binary little-endian PLY triangle mesh (what the exporter uses)."""
+    vertices = np.asarray(vertices, np.float32)
+    faces = np.asarray(faces, np.int32).reshape(-1, 3)
+    props = "property float x\nproperty float y\nproperty float z\n"
+    fields = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
+    if normals is not None:
+        props += "property float nx\nproperty float ny\nproperty float nz\n"
+        fields += [("nx", "<f4"), ("ny", "<f4"), ("nz", "<f4")]
+    header = (f"ply\nformat binary_little_endian 1.0\ncomment written by whitted\nelement vertex {len(vertices)}\n"
+              f"{props}element face {len(faces)}\nproperty list uchar int vertex_indices\nend_header\n")
+    v = np.empty(len(vertices), dtype=fields)
+    v["x"], v["y"], v["z"] = vertices.T
+    if normals is not None:
+        n = np.asarray(normals, np.float32)
+        v["nx"], v["ny"], v["nz"] = n.T
+    f = np.empty(len(faces), dtype=[("n", "u1"), ("i", "<i4", 3)])
+    f["n"], f["i"] = 3, faces
+    with open(path, "wb") as out:
+        out.write(header.encode("ascii"))
+        out.write(v.tobytes())
+        out.write(f.tobytes())
+
+
+# --------------------------------------------------------------------------
+# Entry point
+# --------------------------------------------------------------------------
+
+
+def load_mitsuba_xml(path) -> Scene:
+    """Read a Mitsuba 3 XML scene file (the subset in the module docstring)."""
+    file = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("no such file", file) from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"cannot read the file: {error}", file) from None
+    root = parse_xml(text, file)
+    return _Reader(file).read(root)
