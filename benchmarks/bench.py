@@ -5,7 +5,8 @@
 
 Sections:
   scenes      rays per second on each reference scene and balls_s2 at 512x512 depth 4
-              (rays traced by kind, wall time, share of time in intersection tests)
+              (rays traced by kind, wall time, share of time in intersection tests), and
+              Mitsuba's warm time on the same scene and rays with the ratio ours / Mitsuba
   aa          rays per pixel and time of each antialiasing mode (Whitted scene, balls_s2)
   min_weight  the accumulated-weight cut-off against max_depth alone: rays saved and
               how much the image changed (Whitted scene, mount, balls)
@@ -87,16 +88,23 @@ def bench(path: Path, overrides: dict, repeat: int) -> dict:
 
 
 def section_scenes(args) -> None:
+    """Ours, and Mitsuba on the same scene and rays in the same run (warm kernels)."""
     cases = [(p, {}) for p in args.scenes] if args.scenes else default_cases()
     header = f"{'scene':<22} {'size':>9} {'depth':>5} {'eye':>9} {'shadow':>10} {'refl':>9} {'trans':>9} " \
-             f"{'seconds':>8} {'rays/s':>11} {'isect':>6}"
+             f"{'seconds':>8} {'rays/s':>11} {'isect':>6} {'mitsuba s':>9} {'ratio':>6}"
     print(header)
     print("-" * len(header))
     for path, overrides in cases:
         r = bench(path, overrides, args.repeat)
+        mitsuba = ratio = ""
+        if not args.no_mitsuba:
+            from whitted.reference.bench import mitsuba_timing
+
+            warm = mitsuba_timing(load(path, **overrides), repeat=2)["warm_seconds"]
+            mitsuba, ratio = f"{warm:>9.3f}", f"{r['seconds'] / warm:>6.1f}"
         print(f"{r['scene']:<22} {r['size']:>9} {r['depth']:>5} {r['rays']['eye']:>9,} {r['rays']['shadow']:>10,} "
               f"{r['rays']['reflected']:>9,} {r['rays']['transmitted']:>9,} {r['seconds']:>8.2f} "
-              f"{r['rays_per_second']:>11,.0f} {100 * r['intersect_share']:>5.0f}%", flush=True)
+              f"{r['rays_per_second']:>11,.0f} {100 * r['intersect_share']:>5.0f}% {mitsuba:>9} {ratio:>6}", flush=True)
 
 
 AA_MODES = ("none", "corners", "supersample:2", "supersample:2:jitter", "adaptive:0.1:2")
@@ -146,6 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--section", choices=SECTIONS, action="append", help="sections to run (default: all)")
     parser.add_argument("--scenes", nargs="*", type=Path, help="scenes section: scene files")
     parser.add_argument("--repeat", type=int, default=1, help="renders per case; the fastest counts")
+    parser.add_argument("--no-mitsuba", action="store_true", help="scenes section: do not time Mitsuba")
     args = parser.parse_args(argv)
     print(f"machine: {machine()}")
     for name in args.section or SECTIONS:

@@ -41,6 +41,8 @@ from typing import Callable
 
 import numpy as np
 
+from bench import machine  # benchmarks/bench.py, beside this script
+
 from whitted.sampling.patterns import pixel_corners
 from whitted.scene.generators import spd_scene
 from whitted.scene.load import load_scene
@@ -197,28 +199,16 @@ def performance_goals(mitsuba_time: Callable | None = None, accel: str = "bvh") 
     return lines
 
 
-def machine() -> str:
-    import os
-    import platform
-
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
-
-
 def main(argv: list[str] | None = None, mitsuba_time: Callable | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--accel", default="bvh", help="structures, comma-separated (the first is timed for the goals)")
     parser.add_argument("--size", type=int, default=512, help="image size (the SPD rule is 512)")
     parser.add_argument("--scenes", nargs="*", help="scene names (default: all), e.g. balls_s2 tetra_s3")
     parser.add_argument("--no-goals", action="store_true", help="skip the performance goals")
+    parser.add_argument("--no-mitsuba", action="store_true", help="do not time Mitsuba on the same rays")
     args = parser.parse_args(argv)
+    if mitsuba_time is None and not args.no_mitsuba:
+        mitsuba_time = mitsuba_warm_seconds
     structures = [a.strip() for a in args.accel.split(",") if a.strip()]
     print(f"machine: {machine()}")
     print(f"SPD rules: {args.size}x{args.size}, corner rays, max_depth 4, min_weight 0; structures: {', '.join(structures)}")
@@ -227,6 +217,13 @@ def main(argv: list[str] | None = None, mitsuba_time: Callable | None = None) ->
         print()
         print("\n".join(performance_goals(mitsuba_time, structures[0])))
     return 0 if agree else 1
+
+
+def mitsuba_warm_seconds(scene, pattern) -> float:
+    """Mitsuba's warm time on the same rays (the reference harness)."""
+    from whitted.reference.bench import mitsuba_timing
+
+    return mitsuba_timing(scene, pattern, repeat=2)["warm_seconds"]
 
 
 if __name__ == "__main__":
