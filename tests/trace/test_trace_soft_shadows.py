@@ -31,10 +31,12 @@ def floor_scene(model, light, blockers=(), width=3, height=3, **settings):
 
 
 def test_stratified_points_cover_the_sphere_evenly():
-    p = stratified_sphere(400, 0)
+    p, share = stratified_sphere(400, 0)
     np.testing.assert_allclose(np.linalg.norm(p, axis=1), 1.0)
     assert abs(p.mean(axis=0)).max() < 0.02  # balanced
-    assert np.array_equal(p, stratified_sphere(400, 0)) and not np.array_equal(p, stratified_sphere(400, 1))
+    assert np.array_equal(p, stratified_sphere(400, 0)[0]) and not np.array_equal(p, stratified_sphere(400, 1)[0])
+    _, share = stratified_sphere(48, 0)  # strata with 9 and 10 points: their own shares
+    assert abs(share.sum() - 1.0) < 1e-12 and len(np.unique(np.round(share, 12))) == 2
 
 
 def test_sampled_sphere_light_converges_to_the_analytic_irradiance():

@@ -282,6 +282,32 @@ def mitsuba_render(scene: Scene, spp: int = 256, sampler: str = "independent", j
     return mean, np.clip(m2 - mean * mean, 0.0, None), seconds
 
 
+def area_light_render(scene: Scene, spp: int = 16, seed: int = 0) -> np.ndarray:
+    """Mitsuba's image of a physical scene at ``max_depth`` 0 whose point lights
+    with a radius are Mitsuba spheres with an ``area`` emitter of radiance
+    I / (pi r^2) (the sphere whose radiant intensity is I), rendered with the
+    built-in ``direct`` integrator (light sampling only, box filter): the
+    reference for our sampled soft shadows (``soft_shadows = "sampled"``)."""
+    from whitted.reference.convert import mitsuba_scene
+    from whitted.reference.geometry import plan_scene, rgb
+    from whitted.reference.variant import mitsuba
+    from whitted.scene.model import PointLight
+
+    if scene.settings.model != "physical" or scene.settings.max_depth != 0:
+        raise InputError("the area-light reference is for physical scenes at max_depth 0 (direct light only)")
+    mi = mitsuba()
+    plan = plan_scene(scene)
+    for lid, light in zip(list(plan.lights), scene.lights):
+        if isinstance(light, PointLight) and light.radius > 0.0:
+            radiance = np.asarray(light.intensity, float) / (np.pi * light.radius**2)
+            plan.lights[lid] = {"type": "sphere", "center": [float(v) for v in light.position],
+                                "radius": float(light.radius),
+                                "emitter": {"type": "area", "radiance": rgb(radiance)}}
+    integrator = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}
+    ms = mitsuba_scene(scene, plan, spp=spp, sampler="independent", jitter=True, seed=seed, integrator=integrator)
+    return np.array(mi.render(ms, spp=spp, seed=seed), dtype=np.float64)[..., :3]
+
+
 def sample_variance(pattern: SamplePattern, radiance: np.ndarray) -> tuple[np.ndarray, int]:
     """Per-sample variance image of an equal-weight pattern (supersampling) and its samples per pixel."""
     mean = pattern.reduce(radiance)

@@ -120,7 +120,7 @@ def local_color(ctx, hit, use_feelers: bool) -> np.ndarray:
         diffuse = np.zeros((n, 3))
         specular = np.zeros((n, 3))
         # a light is one point, or many on its sphere for sampled soft shadows
-        points = light_points(light, ctx.settings, model)
+        points = light_points(light, ctx.settings, model, hit.q)
         for position, emitter_normal, weight in points:
             L, dist = toward_light(light, position, hit.q)
             n_dot_l = dot(hit.n, L)
@@ -129,7 +129,8 @@ def local_color(ctx, hit, use_feelers: bool) -> np.ndarray:
             share = np.ones(len(candidates))
             if use_feelers:
                 # "if (feeler ray from q toward L does not intersect the surface of any object before reaching L)"
-                share, blocked_by = feeler(ctx, light, position, hit.q[candidates], hit.n[candidates])
+                at = position if position is None or position.ndim == 1 else position[candidates]
+                share, blocked_by = feeler(ctx, light, at, hit.q[candidates], hit.n[candidates])
                 blocker[candidates] = np.where(blocker[candidates] < 0, blocked_by, blocker[candidates])
             lit, share = candidates[share > 0.0], share[share > 0.0]
             passed[lit] += share / len(points)
@@ -146,7 +147,8 @@ def local_color(ctx, hit, use_feelers: bool) -> np.ndarray:
             else:
                 falloff = 1.0 / dist[lit] ** 2 if position is not None else np.ones(len(lit))
                 if emitter_normal is not None:  # a patch of a spherical light: cosine at the emitter
-                    falloff = falloff * np.maximum(0.0, -dot(L[lit], emitter_normal[None, :]))
+                    normal = emitter_normal if emitter_normal.ndim == 1 else emitter_normal[lit]
+                    falloff = falloff * np.maximum(0.0, -dot(L[lit], normal))
                 d_term = C[lit] / np.pi * I * cos * falloff[:, None]
                 s_term = np.zeros_like(d_term)
             diffuse[lit] += d_term

@@ -15,10 +15,10 @@ Soft shadows, for point lights with a ``radius`` (``settings.soft_shadows``):
 * ``sampled``, the brute-force method: the light is represented by
   ``shadow_samples`` points on its sphere (stratified in height and angle,
   jittered with ``shadow_seed``; the same points for every shading point), each
-  a light with its share of the intensity and a feeler of its own.  Classic
-  model: each point has intensity I_L / N.  Physical model: each point is a
-  patch of a sphere of radiance I / (pi r^2), radiant intensity
-  4 I / N * cos(angle from its outward normal), so the points add up to
+  a light with its share a of the sphere's area (about 1 / N) and a feeler of
+  its own.  Classic model: each point has intensity a I_L.  Physical model:
+  each point is a patch of a sphere of radiance I / (pi r^2), radiant
+  intensity 4 a I cos(angle from its outward normal), so the points add up to
   Mitsuba's spherical area light (and to the point light when the whole
   sphere is in view).
 * ``fake``: the hard shadow of the centre point, made lighter toward its edge.
@@ -48,41 +48,67 @@ from whitted.vector import dot, norm
 MAX_TRANSPARENT_SURFACES = 32  # surfaces a transparent-shadow feeler may cross
 
 
-def light_points(light: Light, settings, model: str) -> list[tuple[np.ndarray | None, np.ndarray | None, float]]:
+def light_points(light: Light, settings, model: str, q: np.ndarray | None = None):
     """The points a light is represented by: (position, outward normal,
     weight) each; a point light without radius (or soft shadows off, or
-    fake) is its centre, weight 1; a directional light has no position."""
+    fake) is its centre, weight 1; a directional light has no position.
+
+    For sampled soft shadows the strata are the same for every shading point;
+    given the shading points ``q`` (n, 3), the jitter within each stratum is
+    drawn for each point afresh (from ``shadow_seed`` and the point's
+    coordinates, so a ray gets the same points in any bundle), and positions
+    and normals are (n, 3) arrays: the noise of one pixel is then independent
+    of its neighbours'."""
     if isinstance(light, DirectionalLight):
         return [(None, None, 1.0)]
     if light.radius <= 0.0 or settings.soft_shadows != "sampled":
         return [(light.position, None, 1.0)]
-    normals = stratified_sphere(settings.shadow_samples, settings.shadow_seed)
-    n = len(normals)
-    weight = 1.0 / n if model == "classic" else 4.0 / n  # physical: times cos from the normal
-    return [(light.position + light.radius * nk, nk if model == "physical" else None, weight) for nk in normals]
+    jitter = None if q is None else _hashed_uniforms(q, settings.shadow_seed, settings.shadow_samples)
+    normals, share = stratified_sphere(settings.shadow_samples, settings.shadow_seed, jitter)
+    scale = 1.0 if model == "classic" else 4.0  # physical: times cos from the normal
+    return [(light.position + light.radius * nk, nk if model == "physical" else None, scale * a)
+            for nk, a in zip(normals, share)]
 
 
-def stratified_sphere(n: int, seed: int) -> np.ndarray:
+def stratified_sphere(n: int, seed: int, jitter: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """n unit vectors spread evenly over the sphere: strata of equal area in
-    height (z uniform gives uniform area) and angle, jittered within each."""
+    height (z uniform gives uniform area) and angle, jittered within each;
+    and the share of the sphere's area each stands for (they add up to 1).
+    ``jitter`` (m, n, 2) in [0, 1) gives m sets at once: vectors (n, m, 3)."""
     rows = max(1, int(round(np.sqrt(n / 2))))
     counts = np.full(rows, n // rows)
     counts[: n - counts.sum()] += 1
-    rng = np.random.default_rng(seed)
-    out = []
-    for i, c in enumerate(counts):  # a handful of strata, not rays
-        z = -1.0 + 2.0 * (i + rng.random(c)) / rows
-        phi = 2.0 * np.pi * (np.arange(c) + rng.random(c)) / c
-        s = np.sqrt(np.maximum(0.0, 1.0 - z**2))
-        out.append(np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1))
-    return np.concatenate(out)
+    row = np.repeat(np.arange(rows), counts)
+    column = np.concatenate([np.arange(c) for c in counts])  # a handful of strata, not rays
+    if jitter is None:
+        jitter = np.random.default_rng(seed).random((1, n, 2))
+    z = -1.0 + 2.0 * (row + jitter[..., 0]) / rows
+    phi = 2.0 * np.pi * (column + jitter[..., 1]) / counts[row]
+    s = np.sqrt(np.maximum(0.0, 1.0 - z**2))
+    points = np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=-1).swapaxes(0, 1)  # (n, m, 3)
+    share = 1.0 / (rows * counts[row])
+    return (points[:, 0] if points.shape[1] == 1 and jitter.shape[0] == 1 else points), share
+
+
+def _hashed_uniforms(q: np.ndarray, seed: int, n: int) -> np.ndarray:
+    """(len(q), n, 2) numbers in [0, 1) that depend only on each point's
+    coordinates and the seed (a SplitMix64 hash of their bits)."""
+    bits = np.ascontiguousarray(q, dtype=np.float64).view(np.uint64).reshape(-1, 3)
+    h = (bits[:, 0] * np.uint64(0x9E3779B97F4A7C15)) ^ (bits[:, 1] * np.uint64(0xBF58476D1CE4E5B9)) \
+        ^ (bits[:, 2] * np.uint64(0x94D049BB133111EB)) ^ np.uint64(seed & 0xFFFFFFFF)
+    k = np.arange(2 * n, dtype=np.uint64)[None, :]
+    x = h[:, None] + (k + np.uint64(1)) * np.uint64(0x9E3779B97F4A7C15)
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    x = x ^ (x >> np.uint64(31))
+    return ((x >> np.uint64(11)).astype(np.float64) / float(1 << 53)).reshape(len(q), n, 2)
 
 
 def toward_light(light: Light, position: np.ndarray | None, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit vectors L from each point q (n, 3) to the light (or to one of its
     points), and the distances (inf for a directional light)."""
     if position is not None:
-        to_light = position[None, :] - q
+        to_light = position - q  # position (3,), or one per point (n, 3)
         dist = norm(to_light)
         return to_light / dist[:, None], dist
     assert isinstance(light, DirectionalLight)
@@ -96,7 +122,7 @@ def feeler(ctx, light: Light, position, q: np.ndarray, n: np.ndarray) -> tuple[n
     gets through (1 reached, 0 blocked, between for fake soft shadows and
     transparent shadows) and the object that blocked it (-1: none)."""
     origins = offset_origin(q, n)
-    directions, dist = toward_light(light, position, origins)
+    directions, dist = toward_light(light, position, origins)  # position: (3,) or one per q
     t_max = dist * (1.0 - SHADOW_EPSILON)
     ctx.stats.rays["shadow"] += len(q)
     s = ctx.settings
