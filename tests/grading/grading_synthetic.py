@@ -46,6 +46,36 @@ def noisy_runs(image: np.ndarray, runs: int, sigma: float, seed: int) -> list[np
     return [image * (1.0 + sigma * rng.standard_normal(image.shape)) for _ in range(runs)]
 
 
+COURSE_SIZE = 32
+EXPECTED = {"ada": 5.0, "bob": 2.0, "cy": 3.0, "dee": 3.5}  # the scores of make_course's submissions
+
+
+def make_course(root):
+    """A small class under ``root``: refs/ (room 2 points, balls 3 points), points.toml, and
+    four submissions in subs/ (good; one missing; one corrupt; one found in a subfolder and
+    3 % too bright, a WARN).  Returns ``root``."""
+    from whitted.image_io import write_image
+
+    room = scene_image(COURSE_SIZE, COURSE_SIZE)
+    balls = scene_image(COURSE_SIZE, COURSE_SIZE)[:, ::-1] * [0.8, 1.0, 1.2]
+    refs = root / "refs"
+    write_image(refs / "room.exr", room)
+    write_image(refs / "balls.exr", balls)
+    (refs / "balls.thresholds.toml").write_text("pixel_tolerance = 0.05\n")  # WARN, not FAIL, for 3 % brighter
+    (root / "points.toml").write_text("default = 1\nwarn_credit = 0.5\n[scenes]\nroom = 2\nballs = 3\n")
+    subs = root / "subs"
+    write_image(subs / "ada" / "room.png", room)  # good: a PNG and an EXR
+    write_image(subs / "ada" / "balls.exr", balls)
+    write_image(subs / "bob" / "Room.EXR", room)  # names match ignoring case; balls is missing
+    (subs / "cy").mkdir()
+    (subs / "cy" / "room.exr").write_bytes(b"\x76\x2f\x31\x01 this is not an EXR")  # corrupt
+    write_image(subs / "cy" / "balls.npy", balls)
+    write_image(subs / "dee" / "hw3" / "room.exr", room)  # found in a subfolder
+    write_image(subs / "dee" / "balls.exr", balls * 1.03)  # WARN: half of 3 points
+    (subs / "dee" / "notes.txt").write_text("hello")
+    return root
+
+
 def run_command(argv: list[str]) -> int:
     """Run a ``whitted`` command line: through ``whitted.cli.main`` once the grading
     commands are wired into it, else through their own ``register`` and argparse

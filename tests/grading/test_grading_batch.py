@@ -6,38 +6,19 @@ import json
 import numpy as np
 import pytest
 
-from grading_synthetic import run_command, scene_image
+from grading_synthetic import EXPECTED, make_course, run_command
 from whitted.grading import batch
 from whitted.grading.gradescope import load_points, schema_problems
 from whitted.errors import InputError
 from whitted.image_io import write_image
 
-N = 32
-ROOM, BALLS = scene_image(N, N), scene_image(N, N)[:, ::-1] * [0.8, 1.0, 1.2]
-
 
 @pytest.fixture
 def course(tmp_path):
     """References (room 2 points, balls 3 points), and four submissions."""
-    refs = tmp_path / "refs"
-    write_image(refs / "room.exr", ROOM)
-    write_image(refs / "balls.exr", BALLS)
-    (refs / "balls.thresholds.toml").write_text("pixel_tolerance = 0.05\n")  # WARN, not FAIL, for 3 % brighter
-    (tmp_path / "points.toml").write_text("default = 1\nwarn_credit = 0.5\n[scenes]\nroom = 2\nballs = 3\n")
-    subs = tmp_path / "subs"
-    write_image(subs / "ada" / "room.png", ROOM)  # good: a PNG and an EXR
-    write_image(subs / "ada" / "balls.exr", BALLS)
-    write_image(subs / "bob" / "Room.EXR", ROOM)  # names match ignoring case; balls is missing
-    (subs / "cy").mkdir()
-    (subs / "cy" / "room.exr").write_bytes(b"\x76\x2f\x31\x01 this is not an EXR")  # corrupt
-    write_image(subs / "cy" / "balls.npy", BALLS)
-    write_image(subs / "dee" / "hw3" / "room.exr", ROOM)  # found in a subfolder
-    write_image(subs / "dee" / "balls.exr", BALLS * 1.03)  # WARN: half of 3 points
-    (subs / "dee" / "notes.txt").write_text("hello")
-    return tmp_path
+    return make_course(tmp_path)
 
 
-EXPECTED = {"ada": 5.0, "bob": 2.0, "cy": 3.0, "dee": 3.5}
 
 
 def test_grade_a_class(course, capsys):
@@ -73,6 +54,9 @@ def test_grade_a_class(course, capsys):
     assert bob[0]["status"] == "failed" and "missing image: no balls.exr, balls.npy, balls.png" in bob[0]["output"]
     assert bob[1]["status"] == "passed"
     assert (out / "ada" / "room" / "flip.png").is_file()
+    missing = out / "bob" / "balls"  # a missing image's report still shows what was expected
+    assert (missing / "reference.png").is_file() and 'src="reference.png"' in (missing / "report.html").read_text()
+    assert "missing image" in (missing / "report.html").read_text()
 
 
 def test_gradescope_top_level_format(course):

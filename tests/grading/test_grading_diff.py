@@ -102,6 +102,24 @@ def test_missing_shadow_names_a_region(tmp_path, ref_path):
     assert "a region of 100 pixels differs (rows 30-39, columns 10-19)" in result.reason
 
 
+def test_dark_speckles_are_shadow_acne(tmp_path, ref_path):
+    image = scene_image(N, N)
+    rng = np.random.default_rng(1)
+    dots = rng.random((N, N)) < 0.08
+    dots[:, : N // 2] = False  # on the right half only
+    image[dots] *= 0.25  # single pixels in shadow: feelers that hit their own surface
+    result = diff(tmp_path, ref_path, image)
+    assert result.verdict == "FAIL"
+    assert result.reason.startswith("dark speckles over lit surfaces") and "shadow acne" in result.reason
+    speckles = result.metrics["speckles"]
+    assert speckles["pixels"] > 0.3 * dots.sum() and speckles["darker_share"] == 1.0  # not on edges or dark floor
+    # a smooth local difference (a missing shadow) is a region, not speckles
+    image = scene_image(N, N)
+    image[30:40, 10:20] *= 1.5
+    result = diff(tmp_path, ref_path, image)
+    assert result.metrics["speckles"]["pixels"] == 0 and "brighter in the test: a missing shadow" in result.reason
+
+
 def test_five_percent_brighter_and_one_channel(tmp_path, ref_path):
     result = diff(tmp_path, ref_path, scene_image(N, N) * 1.05)
     assert result.verdict == "FAIL" and "5.0 % too bright (brightness ratio 1.050)" in result.reason

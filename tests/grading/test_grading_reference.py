@@ -1,5 +1,5 @@
-"""`whitted reference` renders with the project's tracer; `diff` then grades the tracer's own
-known-good variants PASS and its known bugs FAIL, naming the symptom."""
+"""`whitted reference` renders with the project's tracer (the calibration of `diff` on the
+tracer's known-good variants and known bugs is in test_grading_calibration.py)."""
 
 import dataclasses
 import re
@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from grading_synthetic import run_command
-from whitted.grading.compare import compare_files
 from whitted.grading.thresholds import DEFAULTS, load_thresholds
-from whitted.image_io import read_image, srgb_encode, write_image
+from whitted.image_io import read_image
 from whitted.scene.load import load_scene
 from whitted.trace.render import render
 
@@ -52,44 +51,3 @@ def test_reference_input_errors(tmp_path, small_scene, capsys):
     (twin / "shadows.toml").write_text(small_scene.read_text())
     assert run_command(["reference", str(small_scene), str(twin / "shadows.toml"), "-o", str(tmp_path / "r")]) == 2
     assert "both write shadows.exr" in capsys.readouterr().err
-
-
-def rendered(path, change=None):
-    scene = load_scene(path)
-    if change:
-        change(scene)
-    return render(scene)
-
-
-def test_calibration_on_the_tracer(small_scene, tmp_path):
-    ref = tmp_path / "ref.exr"
-    write_image(ref, rendered(small_scene))
-    image = read_image(ref)
-
-    def verdict(test, name="test.exr"):
-        write_image(tmp_path / name, test)
-        result = compare_files(tmp_path / name, ref)
-        return result.verdict, result.reason
-
-    def brighter(scene):
-        for light in scene.lights:
-            light.intensity = light.intensity * 1.1
-
-    def no_shadows(scene):
-        scene.settings.stage = "local"
-
-    # known-good variants
-    assert verdict(image)[0] == "PASS"
-    assert verdict(image, "round_trip.png")[0] == "PASS"  # 8-bit sRGB
-    assert verdict(image.astype(np.float32).astype(np.float64) * (1 + 1e-6))[0] == "PASS"
-    # known bugs, each with its symptom named
-    v, why = verdict(image * np.pi)
-    assert v == "FAIL" and "missing 1/pi" in why
-    v, why = verdict(srgb_encode(image))
-    assert v == "FAIL" and "gamma-encoded twice" in why
-    v, why = verdict(image[::-1])
-    assert v == "FAIL" and "upside down" in why
-    v, why = verdict(rendered(small_scene, brighter))
-    assert v == "FAIL" and re.search(r"too bright \(brightness ratio 1\.0[5-9]\d\)", why), why  # ambient is not scaled
-    v, why = verdict(rendered(small_scene, no_shadows))
-    assert v == "FAIL" and "a region of" in why and "missing shadow" in why, why

@@ -4,8 +4,9 @@ One module per idea:
 
 - ``thresholds``  the tolerances, their documented defaults and the per-scene TOML file;
 - ``checks``      hard errors (unreadable file, size or channel mismatch, NaN/Inf, constant image);
-- ``metrics``     the numbers: bad pixels (strict and shift-tolerant), regions, mean ratios,
-                  fitted gamma, flipped-reference check, FLIP, Delta E 2000, SSIM, PSNR;
+- ``metrics``     the numbers: bad pixels (strict and shift-tolerant), regions, speckles
+                  (shadow acne), mean ratios, fitted gamma, flipped-reference check, FLIP,
+                  Delta E 2000, SSIM, PSNR;
 - ``welch``       the tile-mean Welch test for Monte Carlo images;
 - ``diagnosis``   numbers and thresholds -> PASS / WARN / FAIL and the reason in words;
 - ``compare``     one test image against one reference: reads, measures, diagnoses;
@@ -13,7 +14,8 @@ One module per idea:
 - ``gradescope``  points per scene and Gradescope's results.json;
 - ``batch``       a whole class, in parallel processes;
 - ``references``  rendering reference images and their threshold files;
+- ``cluster``     the jobs of ``batch`` and ``references`` on a Dask cluster (``--scheduler``);
 - ``commands``    the ``diff``, ``grade`` and ``reference`` subcommands.
 
-The tracer never imports this package.
+The tracer never imports this package.  The benchmark is ``benchmarks/grade.py``.
 """

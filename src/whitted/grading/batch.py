@@ -17,6 +17,7 @@ Output folder::
 from __future__ import annotations
 
 import csv
+import dataclasses
 import html
 import json
 import multiprocessing
@@ -27,7 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from whitted.errors import InputError
-from whitted.grading.compare import Result, compare_files
+from whitted.grading.compare import Result, compare_files, pictures_of_readable
 from whitted.grading.diagnosis import hard_fail
 from whitted.grading.gradescope import Points, results_json
 from whitted.grading.report import STYLE, format_table, jsonable, write_report
@@ -106,6 +107,7 @@ def grade_one(job: Job) -> dict:
     try:
         if job.test is None:
             result = Result("(missing)", job.reference, job.thresholds, hard_fail(job.problem))
+            result.images = pictures_of_readable(None, job.reference)  # what the student should have made
         else:
             result = compare_files(job.test, job.reference, job.thresholds)
         write_report(result, folder, title=f"{job.submission}: {job.scene}")
@@ -141,6 +143,12 @@ def make_jobs(submissions: Path, references: Path, out_dir: Path) -> tuple[list[
     return jobs, [f.name for f in folders], list(scenes)
 
 
+def absolute(job: Job) -> Job:
+    """The job with absolute paths: a worker on another machine has another working directory."""
+    resolve = lambda p: p and str(Path(p).resolve())  # noqa: E731
+    return dataclasses.replace(job, test=resolve(job.test), reference=resolve(job.reference), out_dir=resolve(job.out_dir))
+
+
 def available_cpus() -> int:
     """The CPUs this process may use (the default number of workers)."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
@@ -151,10 +159,24 @@ def _worker_start() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> list[dict]:
-    """Run the jobs in ``workers`` processes (1: in this process) with a progress bar."""
+def lost_job(job: Job, exc: BaseException) -> dict:
+    """The outcome of a job whose process (or Dask worker) failed: a FAIL, like any other."""
+    return outcome(job, "FAIL", f"the grader's process failed ({type(exc).__name__}: {exc})", [], "", time.perf_counter())
+
+
+def run_jobs(jobs: list[Job], workers: int, progress: bool = True, client=None) -> list[dict]:
+    """Run the jobs in ``workers`` processes (1: in this process), or on a Dask ``client``'s cluster."""
     from tqdm import tqdm
 
+    order = {(j.submission, j.scene): i for i, j in enumerate(jobs)}
+    if client is not None:
+        from whitted.grading import cluster
+
+        outcomes = [
+            result if error is None else lost_job(jobs[i], error)
+            for i, result, error in cluster.run(client, grade_one, jobs, progress, "grading")
+        ]
+        return sorted(outcomes, key=lambda o: order[(o["submission"], o["scene"])])
     bar = tqdm(total=len(jobs), desc="grading", unit="image", disable=not progress)
     outcomes = []
     if workers <= 1:
@@ -172,10 +194,9 @@ def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> list[dict]
                 try:
                     outcomes.append(future.result())
                 except Exception as exc:  # e.g. a worker process died
-                    outcomes.append(outcome(job, "FAIL", f"the grader's process failed ({type(exc).__name__}: {exc})", [], "", time.perf_counter()))
+                    outcomes.append(lost_job(job, exc))
                 bar.update()
     bar.close()
-    order = {(j.submission, j.scene): i for i, j in enumerate(jobs)}
     return sorted(outcomes, key=lambda o: order[(o["submission"], o["scene"])])
 
 
@@ -186,13 +207,31 @@ def grade_class(
     points: Points | None = None,
     workers: int | None = None,
     progress: bool = True,
+    scheduler: str | None = None,
+    connect_timeout: float | None = None,
 ) -> list[dict]:
-    """Grade every submission and write every output; return one summary row per submission."""
+    """Grade every submission and write every output; return one summary row per submission.
+
+    With ``scheduler`` (a Dask scheduler's address) the jobs run on that
+    cluster instead of ``workers`` local processes; see :mod:`whitted.grading.cluster`.
+    """
     out_dir = Path(out_dir)
     points = points or Points()
     jobs, names, scenes = make_jobs(Path(submissions), Path(references), out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    outcomes = run_jobs(jobs, workers or available_cpus(), progress)
+    if scheduler is None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        outcomes = run_jobs(jobs, workers or available_cpus(), progress)
+    else:
+        from whitted.grading import cluster
+
+        timeout = connect_timeout or cluster.CONNECT_TIMEOUT
+        with cluster.connect(scheduler, timeout) as client:  # a bad address fails before anything is written
+            out_dir.mkdir(parents=True, exist_ok=True)
+            folders = [Path(submissions).resolve(), Path(references).resolve(), out_dir.resolve()]
+            cluster.check_workers(client, folders, [out_dir.resolve()], timeout)
+            outcomes = run_jobs([absolute(job) for job in jobs], 0, progress, client)
+        for o, job in zip(outcomes, jobs):  # both in job order
+            o["test"] = job.test  # the path as given, as in a local run
     rows = []
     for name in names:
         mine = [o for o in outcomes if o["submission"] == name]

@@ -77,7 +77,10 @@ def constant(image: np.ndarray, role: str) -> str | None:
     if not np.all(image == first):
         return None
     what = "black" if not first.any() else "one colour (" + ", ".join(f"{v:.4g}" for v in first) + ")"
-    hint = ": nothing was rendered?" if not first.any() else ": only the background was rendered?"
+    if first.any():
+        hint = ": only the background was rendered?"
+    else:
+        hint = ": nothing was rendered, or no light reached any surface (normals facing away from the lights?)"
     return f"the {role} image is constant, every pixel {what}{hint}"
 
 

@@ -1,7 +1,8 @@
 """The ``diff``, ``grade`` and ``reference`` subcommands (registered by ``whitted.cli``).
 
 Exit status: ``diff`` 0 for PASS or WARN, 1 for FAIL (a bad image is a FAIL,
-not an error); ``grade`` and ``reference`` 0 when done.  A mistake in an
+not an error); ``grade`` and ``reference`` 0 when done.  Both run on a Dask
+cluster with ``--scheduler ADDRESS`` (:mod:`whitted.grading.cluster`).  A mistake in an
 option or a staff file (thresholds, points) is an InputError: one line, 2.
 """
 
@@ -56,6 +57,7 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", default="grades", metavar="OUT", help="output folder (default: grades)")
     p.add_argument("--points", metavar="FILE", help="points per scene, TOML (default: 1 each, WARN earns half)")
     p.add_argument("--workers", type=int, default=None, metavar="N", help="parallel processes (default: the CPUs available)")
+    add_cluster_options(p, "the folders must be at the same paths on the workers (a shared file system)")
     p.set_defaults(func=run_grade)
 
     p = subparsers.add_parser(
@@ -67,7 +69,30 @@ def register(subparsers) -> None:
     p.add_argument("scenes", nargs="+", metavar="SCENE", help="scene files")
     p.add_argument("-o", "--output", required=True, metavar="REFERENCES", help="output folder")
     p.add_argument("--reset-thresholds", action="store_true", help="overwrite existing threshold files with the defaults")
+    add_cluster_options(p, "the scenes are read here and the images written here")
     p.set_defaults(func=run_reference)
+
+
+def add_cluster_options(p, note: str) -> None:
+    """``--scheduler`` and ``--connect-timeout``: the same jobs on a Dask distributed cluster."""
+    from whitted.grading.cluster import CONNECT_TIMEOUT
+
+    group = p.add_argument_group("on a Dask cluster", f"Run the jobs on an existing Dask distributed cluster; {note}.")
+    group.add_argument(
+        "--scheduler", metavar="ADDRESS",
+        help="the Dask scheduler, e.g. tcp://head-node:8786, instead of local processes",
+    )
+    group.add_argument(
+        "--connect-timeout", type=float, default=CONNECT_TIMEOUT, metavar="SECONDS",
+        help=f"give up reaching the scheduler (and finding a worker) after this long (default {CONNECT_TIMEOUT:g})",
+    )
+
+
+def check_cluster_options(args: argparse.Namespace) -> None:
+    if args.connect_timeout <= 0:
+        raise InputError("--connect-timeout must be more than 0 seconds")
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise InputError("--scheduler needs an address, e.g. tcp://head-node:8786")
 
 
 def run_diff(args: argparse.Namespace) -> int:
@@ -100,8 +125,14 @@ def run_grade(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers must be at least 1")
+    check_cluster_options(args)
+    if args.workers is not None and args.scheduler is not None:
+        raise InputError("--workers and --scheduler exclude each other: the cluster's workers do the work")
     start = time.perf_counter()
-    rows = grade_class(args.submissions, args.references, args.output, load_points(args.points), args.workers)
+    rows = grade_class(
+        args.submissions, args.references, args.output, load_points(args.points), args.workers,
+        scheduler=args.scheduler, connect_timeout=args.connect_timeout,
+    )
     for row in rows:
         verdicts = [s["verdict"] for s in row["scenes"].values()]
         print(
@@ -116,7 +147,11 @@ def run_reference(args: argparse.Namespace) -> int:
     """``whitted reference``: render each scene, write EXR and threshold file."""
     from whitted.grading.references import render_references
 
-    for item in render_references(args.scenes, args.output, args.reset_thresholds):
+    check_cluster_options(args)
+    done = render_references(
+        args.scenes, args.output, args.reset_thresholds, args.scheduler, args.connect_timeout, progress=True
+    )
+    for item in done:
         kept = " (kept)" if item["thresholds_kept"] else ""
         print(f"{item['image']}  {item['size']}  {item['seconds']:.1f} s  thresholds: {item['thresholds']}{kept}")
     return 0

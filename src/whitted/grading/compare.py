@@ -68,6 +68,8 @@ def measure(test: np.ndarray, ref: np.ndarray, t: Thresholds, welch: dict | None
     strict = metrics.bad_pixels(test_enc, ref_enc, t.pixel_tolerance)
     tolerant = metrics.shift_tolerant_bad_pixels(test_enc, ref_enc, t.pixel_tolerance)
     size, box = metrics.largest_region(tolerant)
+    brighter = metrics.region_brighter_share(test_enc, ref_enc, metrics.largest_region_mask(tolerant))
+    speckled = metrics.speckle_mask(test_enc, ref_enc, tolerant)
     offset = metrics.best_offset(test_enc, ref_enc) if welch is None else (0, 0)
     test_aligned, ref_aligned = metrics.aligned(test, ref, offset)
     try:
@@ -80,7 +82,8 @@ def measure(test: np.ndarray, ref: np.ndarray, t: Thresholds, welch: dict | None
         "height": int(test.shape[0]),
         "bad_share_strict": float(strict.mean()),
         "bad_share_shift": float(tolerant.mean()),
-        "largest_region": {"size": size, "box": list(box) if box else None},
+        "largest_region": {"size": size, "box": list(box) if box else None, "brighter_share": brighter},
+        "speckles": metrics.speckles(test_enc, ref_enc, tolerant, speckled),
         "largest_difference": metrics.largest_difference(test_enc, ref_enc),
         "alignment": {"dy": offset[0], "dx": offset[1]},
         "mean_ratio": metrics.mean_ratios(test_aligned, ref_aligned),
@@ -94,15 +97,17 @@ def measure(test: np.ndarray, ref: np.ndarray, t: Thresholds, welch: dict | None
         "psnr": metrics.psnr(test_enc, ref_enc),
         "welch": welch,
     }
-    return numbers, pictures(test_enc, ref_enc, strict, tolerant, flip_map, welch)
+    return numbers, pictures(test_enc, ref_enc, strict, tolerant, flip_map, welch, speckled)
 
 
-def pictures(test_enc, ref_enc, strict, tolerant, flip_map, welch) -> dict:
+def pictures(test_enc, ref_enc, strict, tolerant, flip_map, welch, speckled=None) -> dict:
     """The report's display images (H, W, 3) in [0, 1], by name."""
     grey = 0.2 + 0.5 * ref_enc.mean(axis=2, keepdims=True) * np.ones(3)
     mask = grey.copy()
     mask[strict & ~tolerant] = (1.0, 0.85, 0.0)  # bad only without the shift tolerance: yellow
     mask[tolerant] = (0.9, 0.05, 0.05)  # bad even with it: red
+    if speckled is not None:
+        mask[speckled] = (0.85, 0.1, 0.9)  # isolated dots where the reference is smooth: magenta
     images = {
         "test": test_enc,
         "reference": ref_enc,
@@ -175,15 +180,17 @@ def compare_files(
             )
     except HardError as exc:
         result.diagnosis = hard_fail(str(exc))
-        result.images = _pictures_of_readable(test_path, ref_path)
+        result.images = pictures_of_readable(test_path, ref_path)
     result.seconds = time.perf_counter() - start
     return result
 
 
-def _pictures_of_readable(test_path, ref_path) -> dict:
-    """After a hard error: display pictures of whichever images can be read."""
+def pictures_of_readable(test_path, ref_path) -> dict:
+    """After a hard error: display pictures of whichever images can be read (``test_path`` None: missing)."""
     images = {}
     for name, path in (("test", test_path), ("reference", ref_path)):
+        if path is None:
+            continue
         try:
             image = read_checked(path, name)
         except HardError:

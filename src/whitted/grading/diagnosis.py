@@ -3,8 +3,9 @@
 Every check gives a row (name, value, threshold, status) and, when it warns or
 fails, a sentence naming the likely bug.  The verdict is the worst status; its
 reason is the sentence of the most telling failing check, in this order:
-flipped image, tone curve (gamma), global brightness, Monte Carlo bias, a
-large bad region, many bad pixels, local brightness, FLIP.
+flipped image, tone curve (gamma), global brightness, Monte Carlo bias or
+speckles (shadow acne), a large bad region, many bad pixels, local
+brightness, FLIP.
 
 For Monte Carlo images (a Welch test ran) the per-pixel checks are only
 information: noise fails them all.
@@ -123,6 +124,11 @@ def check_orientation(errors: dict, t: Thresholds) -> Check:
 # A tone-curve bug moves every mid-tone alike: >= 96 % of them fit the power law
 # (measured on four scenes); missing shadows or reflections leave 76-83 %.
 GAMMA_MIN_INLIERS = 0.9
+# ... and is a rising curve that keeps white near white: measured scale c = 1.01-1.04
+# for a double encoding, 0.56 for none (sRGB decoding).  An image lit by its
+# ambient term only (flipped normals) fits k = -0.5-(-0.1) with c = 0.03-0.05.
+GAMMA_MIN_EXPONENT = 0.2
+GAMMA_SCALES = (0.25, 4.0)
 
 
 def check_gamma(fit: dict | None, t: Thresholds) -> Check:
@@ -133,6 +139,10 @@ def check_gamma(fit: dict | None, t: Thresholds) -> Check:
     k = fit["exponent"]
     if fit["inliers"] < GAMMA_MIN_INLIERS:  # a structural difference, not a tone curve
         value = f"{k:.3f}, but {100 * (1 - fit['inliers']):.0f} % of mid-tones off the fit: not a tone-curve error"
+        return Check("gamma", name, value, "information", INFO, None, 1)
+    if not (GAMMA_MIN_EXPONENT <= k and GAMMA_SCALES[0] <= fit["scale"] <= GAMMA_SCALES[1]):
+        # a tone curve keeps white near white and rises: this is a shading change
+        value = f"{k:.3f} with scale c = {fit['scale']:.3f}: not a tone-curve error"
         return Check("gamma", name, value, "information", INFO, None, 1)
     status = grade(abs(k - 1.0), t.gamma_warn, t.gamma_fail)
     reason = None
@@ -159,20 +169,44 @@ KNOWN_FACTORS = (  # (factor, what it looks like, the likely bug)
 def brightness_reason(ratios: dict, is_global: bool, t: Thresholds) -> str:
     """The sentence for a brightness error: local, one channel, a known factor, or a percentage."""
     r = ratios["overall"]
-    channels = [c for c in ratios["channels"] if c is not None]
     if not is_global:
         return f"brightness ratio {r:.3f} comes from a local difference (the median pixel matches): see the bad regions"
-    if channels and max(channels) - min(channels) > t.ratio_warn * max(1.0, r):
+    if colour_cast(ratios, t):
         text = ", ".join(f"{n} x{c:.3f}" for n, c in zip("RGB", ratios["channels"]) if c is not None)
         return f"the colour is off, channel ratios {text} (test/reference): a wrong colour, albedo or light colour?"
     for factor, looks, bug in KNOWN_FACTORS:
         if abs(r / factor - 1.0) < 0.05:
             return f"the image is {looks} (brightness ratio {r:.3f}): {bug}"
     word = "bright" if r > 1 else "dark"
-    return (
-        f"the image is {abs(r - 1) * 100:.1f} % too {word} (brightness ratio {r:.3f}): "
-        "check light intensity, falloff (1/r^2) and albedo"
-    )
+    hint = "check light intensity, falloff (1/r^2) and albedo"
+    if r < UNLIT_RATIO:
+        hint = (
+            "lit surfaces look unlit, as if only the ambient term were left: normals facing away from the "
+            "lights (N . L < 0), shadow feelers blocked everywhere, or a missing light?"
+        )
+    return f"the image is {abs(r - 1) * 100:.1f} % too {word} (brightness ratio {r:.3f}): {hint}"
+
+
+# Darker than this (and no known factor): the lights' contribution is mostly gone.
+# Flipped normals measured 0.10-0.74 on the bundled scenes.
+UNLIT_RATIO = 0.8
+
+
+def colour_cast(ratios: dict, t: Thresholds) -> bool:
+    """Do the channels disagree, alike in every pixel (a wrong colour), more than the image is off in brightness?
+
+    A wrong colour scales one channel everywhere: its per-pixel median ratio
+    equals its mean ratio.  An image that lost its lighting (flipped normals)
+    also gets channel ratios that differ, as the unchanged background weighs
+    on them, but the medians then disagree with the means.
+    """
+    pairs = [(c, m) for c, m in zip(ratios["channels"], ratios["medians"]) if c is not None and m is not None]
+    if len(pairs) < 2:
+        return False
+    channels = [c for c, _ in pairs]
+    spread, r = max(channels) - min(channels), ratios["overall"]
+    uniform = all(abs(c / m - 1.0) < 0.05 for c, m in pairs if m > 0)
+    return spread > t.ratio_warn * max(1.0, r) and spread > 0.5 * abs(r - 1.0) and uniform
 
 
 def check_brightness(ratios: dict, t: Thresholds) -> Check:
@@ -217,7 +251,24 @@ def check_welch(result: dict | None, t: Thresholds) -> Check:
     return Check("welch", name, f"{k} of {n} (min p {result['min_p']:.2g})", threshold, status, reason, 3)
 
 
-def check_region(size: int, box, pixels: int, t: Thresholds, decisive: bool) -> Check:
+REGION_HINTS = {  # which way the region differs -> the likely bugs
+    "brighter": ("brighter in the test", "a missing shadow, an extra light or highlight, or a wrong reflection or refraction?"),
+    "darker": ("darker in the test", "an extra shadow, a missing light, highlight or object, or a wrong reflection or refraction?"),
+    "mixed": (
+        "partly brighter, partly darker",
+        "a wrong reflection or refraction (index of refraction?), or a moved or missing object?",
+    ),
+}
+
+
+def region_way(brighter_share: float | None) -> str:
+    """"brighter", "darker" or "mixed": how the test differs in a region (share of its pixels brighter)."""
+    if brighter_share is None:
+        return "mixed"
+    return "brighter" if brighter_share > 0.8 else "darker" if brighter_share < 0.2 else "mixed"
+
+
+def check_region(size: int, box, pixels: int, t: Thresholds, decisive: bool, brighter_share: float | None = None) -> Check:
     """The largest connected region of pixels bad even with the shift tolerance."""
     name = "largest bad region (pixels, after shift tolerance)"
     status = grade(size, t.region_warn, t.region_fail) if decisive else INFO
@@ -226,9 +277,32 @@ def check_region(size: int, box, pixels: int, t: Thresholds, decisive: bool) -> 
         reason = f"most of the image differs: one connected region of {size} of {pixels} pixels"
     elif status in (WARN, FAIL):
         r0, r1, c0, c1 = box
-        reason = f"a region of {size} pixels differs (rows {r0}-{r1}, columns {c0}-{c1}): a missing shadow, reflection or object?"
+        way, hint = REGION_HINTS[region_way(brighter_share)]
+        reason = f"a region of {size} pixels differs (rows {r0}-{r1}, columns {c0}-{c1}), {way}: {hint}"
     threshold = _bands(t.region_warn, t.region_fail) if decisive else "information (Monte Carlo)"
     return Check("region", name, f"{size}", threshold, status, reason, 4)
+
+
+def check_speckle(speckles: dict | None, t: Thresholds, decisive: bool) -> Check:
+    """Isolated dots in the test where the reference is smooth: shadow acne."""
+    name = "speckles: isolated dots where the reference is smooth"
+    if speckles is None:
+        return Check("speckles", name, "not measured", "information", INFO, None, 3)
+    share = speckles["share"]
+    status = grade(share, t.speckle_warn, t.speckle_fail) if decisive else INFO
+    reason = None
+    if status in (WARN, FAIL):
+        dark = speckles["darker_share"] or 0.0
+        if dark >= 0.6:
+            reason = (
+                f"dark speckles over lit surfaces ({_pct(share)} of pixels, {100 * dark:.0f} % of them darker): "
+                "shadow acne? A feeler or secondary ray that starts exactly on the surface hits it again: "
+                "offset its origin by an epsilon along the normal"
+            )
+        else:
+            reason = f"speckles where the reference is smooth ({_pct(share)} of pixels): noise, or shadow acne?"
+    threshold = _bands(t.speckle_warn, t.speckle_fail, "{:.2%}") if decisive else "information (Monte Carlo)"
+    return Check("speckles", name, f"{_pct(share)} ({speckles['pixels']} px)", threshold, status, reason, 3)
 
 
 def check_bad_share(share: float, t: Thresholds, decisive: bool) -> Check:
@@ -269,8 +343,10 @@ def diagnose(m: dict, t: Thresholds) -> Diagnosis:
         check_gamma(m["gamma"], t),
         check_brightness(m["mean_ratio"], t),
         check_welch(m.get("welch"), t),
+        check_speckle(m.get("speckles"), t, not monte_carlo),
         check_region(
-            m["largest_region"]["size"], m["largest_region"]["box"], m["width"] * m["height"], t, not monte_carlo
+            m["largest_region"]["size"], m["largest_region"]["box"], m["width"] * m["height"], t, not monte_carlo,
+            m["largest_region"].get("brighter_share"),
         ),
         check_bad_share(m["bad_share_shift"], t, not monte_carlo),
         info("bad_share_strict", f"bad pixels (> {tol}), strict", _pct(m["bad_share_strict"])),

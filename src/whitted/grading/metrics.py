@@ -89,6 +89,58 @@ def largest_region(mask: np.ndarray) -> tuple[int, tuple[int, int, int, int] | N
     return int(sizes[biggest]), (rows.start, rows.stop - 1, cols.start, cols.stop - 1)
 
 
+def region_brighter_share(test_enc: np.ndarray, ref_enc: np.ndarray, mask: np.ndarray) -> float | None:
+    """Of the pixels of ``mask``, the share where the test is brighter (channel mean) than the reference."""
+    if not mask.any():
+        return None
+    return float((test_enc[mask].mean(axis=1) > ref_enc[mask].mean(axis=1)).mean())
+
+
+def largest_region_mask(mask: np.ndarray) -> np.ndarray:
+    """The pixels of the largest 8-connected region of ``mask`` (all False if there is none)."""
+    labels, count = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    if count == 0:
+        return np.zeros_like(mask, dtype=bool)
+    return labels == 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
+
+
+# A speckle: a pixel darker (or brighter) than both its neighbours along a row or
+# a column by this much (sRGB-encoded), where the reference is smooth: its 3x3
+# range below SMOOTH_RANGE.  Measured on the bundled scenes with the ray offset
+# removed (shadow acne): 0.8-8 % of the pixels; half-pixel camera shifts,
+# float32 rounding and the other calibration bugs: 0-0.25 %.
+SPECKLE_CONTRAST = 0.05
+SMOOTH_RANGE = 0.04
+
+
+def speckle_mask(test_enc: np.ndarray, ref_enc: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    """Bad pixels that are isolated dots in the test where the reference is smooth (H, W) bool.
+
+    Shadow acne (a feeler or secondary ray that starts on the surface and hits
+    it again) leaves dots of shadow scattered over lit surfaces; a shifted edge
+    or a missing shadow does not (an edge rises or falls monotonically, a
+    shadow region is smooth inside).
+    """
+    lum = test_enc.mean(axis=2)
+    p = np.pad(lum, 1, mode="edge")
+    c, left, right, up, down = p[1:-1, 1:-1], p[1:-1, :-2], p[1:-1, 2:], p[:-2, 1:-1], p[2:, 1:-1]
+    k = SPECKLE_CONTRAST
+    dots = (
+        ((c < left - k) & (c < right - k)) | ((c < up - k) & (c < down - k))
+        | ((c > left + k) & (c > right + k)) | ((c > up + k) & (c > down + k))
+    )
+    spread = ndimage.maximum_filter(ref_enc, size=(3, 3, 1)) - ndimage.minimum_filter(ref_enc, size=(3, 3, 1))
+    return dots & bad & (spread.max(axis=2) < SMOOTH_RANGE)
+
+
+def speckles(test_enc: np.ndarray, ref_enc: np.ndarray, bad: np.ndarray, mask: np.ndarray | None = None) -> dict:
+    """How many speckles (:func:`speckle_mask`, or ``mask`` if given) the test has, and how many are dark."""
+    mask = speckle_mask(test_enc, ref_enc, bad) if mask is None else mask
+    count = int(mask.sum())
+    darker = float((test_enc[mask].mean(axis=1) < ref_enc[mask].mean(axis=1)).mean()) if count else None
+    return {"share": count / mask.size, "pixels": count, "darker_share": darker}
+
+
 def largest_difference(test_enc: np.ndarray, ref_enc: np.ndarray) -> dict:
     """Where the largest channel difference is, and both pixel values there (as idiff prints)."""
     diff = channel_difference(test_enc, ref_enc)

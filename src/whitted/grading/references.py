@@ -4,7 +4,8 @@ For each scene file, ``REFERENCES/<scene name>.exr`` (linear float32) and, next
 to it, ``<scene name>.thresholds.toml`` holding every default threshold, for
 staff to calibrate.  An existing threshold file is kept (it may have been
 calibrated) unless ``reset_thresholds`` is set; the image is always rendered
-again.
+again.  The scenes render one after another in this process, or, with
+``scheduler``, in parallel on a Dask cluster.
 """
 
 from __future__ import annotations
@@ -29,8 +30,29 @@ def _tracer():
     return load_scene, render
 
 
-def render_references(scenes: list[str | Path], out_dir: str | Path, reset_thresholds: bool = False) -> list[dict]:
-    """Render every scene into ``out_dir``; return what was written for each."""
+def render_job(scene) -> tuple[np.ndarray, float]:
+    """One reference image from a loaded scene, and the seconds it took (run here or on a Dask worker)."""
+    _, render = _tracer()
+    start = time.perf_counter()
+    image = np.asarray(render(scene), dtype=np.float64)
+    return image, time.perf_counter() - start
+
+
+def render_references(
+    scenes: list[str | Path],
+    out_dir: str | Path,
+    reset_thresholds: bool = False,
+    scheduler: str | None = None,
+    connect_timeout: float | None = None,
+    progress: bool = False,
+) -> list[dict]:
+    """Render every scene into ``out_dir``; return what was written for each, in the order given.
+
+    The scenes are read here (a mistake in one is an InputError before any
+    rendering); with ``scheduler`` (a Dask scheduler's address) they are
+    rendered on that cluster's workers, and the images come back to be
+    written here (see :mod:`whitted.grading.cluster`).
+    """
     out_dir = Path(out_dir)
     by_name: dict[str, Path] = {}
     for scene in map(Path, scenes):
@@ -39,30 +61,46 @@ def render_references(scenes: list[str | Path], out_dir: str | Path, reset_thres
         if scene.stem in by_name:
             raise InputError(f"two scenes would both write {scene.stem}.exr: {by_name[scene.stem]} and {scene}", str(scene))
         by_name[scene.stem] = scene
-    load_scene, render = _tracer()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name, scene_path in by_name.items():
-        start = time.perf_counter()
-        image = np.asarray(render(load_scene(scene_path)), dtype=np.float64)
-        if image.ndim != 3 or image.shape[2] != 3:
-            raise InputError(f"the renderer returned an array of shape {image.shape}, not (height, width, 3)", str(scene_path))
-        if not np.all(np.isfinite(image)):
-            raise InputError("the render has NaN or Inf values; not a usable reference", str(scene_path))
-        exr = out_dir / f"{name}.exr"
-        write_image(exr, image)
-        thresholds = threshold_file_for(exr)
-        kept = thresholds.is_file() and not reset_thresholds
-        if not kept:
-            thresholds.write_text(default_file_text(str(scene_path)))
-        written.append(
-            {
-                "scene": str(scene_path),
-                "image": str(exr),
-                "thresholds": str(thresholds),
-                "thresholds_kept": kept,
-                "size": f"{image.shape[1]}x{image.shape[0]}",
-                "seconds": round(time.perf_counter() - start, 3),
-            }
-        )
-    return written
+    load_scene, _ = _tracer()
+    names = list(by_name)
+    loaded = [load_scene(by_name[name]) for name in names]
+    written: dict[int, dict] = {}
+    if scheduler is None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for i, scene in enumerate(loaded):
+            image, seconds = render_job(scene)
+            written[i] = write_reference(names[i], by_name[names[i]], image, seconds, out_dir, reset_thresholds)
+    else:
+        from whitted.grading import cluster
+
+        with cluster.connect(scheduler, connect_timeout or cluster.CONNECT_TIMEOUT) as client:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            cluster.check_workers(client, timeout=connect_timeout or cluster.CONNECT_TIMEOUT)
+            for i, result, error in cluster.run(client, render_job, loaded, progress, "rendering"):
+                if error is not None:
+                    raise error
+                image, seconds = result
+                written[i] = write_reference(names[i], by_name[names[i]], image, seconds, out_dir, reset_thresholds)
+    return [written[i] for i in range(len(names))]
+
+
+def write_reference(name: str, scene_path: Path, image: np.ndarray, seconds: float, out_dir: Path, reset_thresholds: bool) -> dict:
+    """Check a rendered reference, write ``<name>.exr`` and (unless kept) its threshold file."""
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise InputError(f"the renderer returned an array of shape {image.shape}, not (height, width, 3)", str(scene_path))
+    if not np.all(np.isfinite(image)):
+        raise InputError("the render has NaN or Inf values; not a usable reference", str(scene_path))
+    exr = out_dir / f"{name}.exr"
+    write_image(exr, image)
+    thresholds = threshold_file_for(exr)
+    kept = thresholds.is_file() and not reset_thresholds
+    if not kept:
+        thresholds.write_text(default_file_text(str(scene_path)))
+    return {
+        "scene": str(scene_path),
+        "image": str(exr),
+        "thresholds": str(thresholds),
+        "thresholds_kept": kept,
+        "size": f"{image.shape[1]}x{image.shape[0]}",
+        "seconds": round(seconds, 3),
+    }

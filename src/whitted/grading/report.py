@@ -22,7 +22,7 @@ PICTURES = {  # file stem -> caption, in display order
     "test": "test",
     "reference": "reference",
     "difference": f"|test - reference| x{DIFFERENCE_GAIN:g} (sRGB)",
-    "bad_pixels": "bad pixels: red even with a 1-px shift, yellow only without",
+    "bad_pixels": "bad pixels: red even with a 1-px shift, yellow only without, magenta speckles",
     "flip": "FLIP error map (magma)",
     "welch_tiles": "tiles biased beyond noise (Welch), red",
 }

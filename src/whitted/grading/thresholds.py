@@ -41,6 +41,10 @@ class Thresholds:
     region_fail: int = _t(50, "... and FAIL above (a missing shadow, reflection or object)")
     ratio_warn: float = _t(0.02, "|mean(test) / mean(reference) - 1| in any channel (linear values): WARN above")
     ratio_fail: float = _t(0.04, "... and FAIL above")
+    speckle_warn: float = _t(
+        0.003, "share of pixels that are isolated dots in the test where the reference is smooth: WARN above"
+    )
+    speckle_fail: float = _t(0.005, "... and FAIL above (shadow acne: 0.8-8 % of pixels on the bundled scenes)")
     gamma_warn: float = _t(0.05, "|k - 1| for the exponent k fitted in test = c * reference^k (mid-tones): WARN above")
     gamma_fail: float = _t(0.10, "... and FAIL above (double encoding gives k of about 0.45, none 1.8-2.3)")
     flipped_ratio: float = _t(
