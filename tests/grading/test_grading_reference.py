@@ -51,3 +51,18 @@ def test_reference_input_errors(tmp_path, small_scene, capsys):
     (twin / "shadows.toml").write_text(small_scene.read_text())
     assert run_command(["reference", str(small_scene), str(twin / "shadows.toml"), "-o", str(tmp_path / "r")]) == 2
     assert "both write shadows.exr" in capsys.readouterr().err
+
+
+def test_reference_copies_the_scenes_calibrated_thresholds(tmp_path):
+    from whitted.grading.references import render_references
+    from whitted.grading.thresholds import load_thresholds
+
+    import shutil
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2] / "reference_scenes"
+    scene_dir = tmp_path / "scenes"
+    shutil.copytree(root, scene_dir)
+    render_references([scene_dir / "mesh_torus.toml"], tmp_path / "refs")
+    thresholds = load_thresholds(tmp_path / "refs" / "mesh_torus.thresholds.toml")
+    assert thresholds.bad_share_fail == 0.03 and thresholds.region_fail == 100
