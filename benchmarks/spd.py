@@ -41,7 +41,10 @@ from typing import Callable
 
 import numpy as np
 
-from bench import machine  # benchmarks/bench.py, beside this script
+import sys
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench import machine  # noqa: E402  (benchmarks/bench.py, beside this script)
 
 from whitted.sampling.patterns import pixel_corners
 from whitted.scene.generators import spd_scene
