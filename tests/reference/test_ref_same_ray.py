@@ -148,3 +148,18 @@ def test_planted_bug_flipped_normal_fails(scenes, monkeypatch):
     result = same_ray(load_scene(scenes["classic"]))
     assert not result.passed
     assert result.figures["unexplained_pixels"] > 10
+
+
+@pytest.mark.parametrize("aa", ["corners", "adaptive:0.05:2"])
+def test_corner_and_adaptive_rays_agree_too(reference_scenes, aa):
+    """The corner pattern and the adaptive one (whose rays depend on what our
+    tracer saw): Mitsuba evaluates exactly the same ray set."""
+    from whitted.sampling import parse_aa
+    from whitted.trace.render import render_samples
+
+    scene = _fast(load_scene(reference_scenes / "physical.toml"))
+    s = scene.settings
+    pattern, _ = render_samples(scene, parse_aa(aa))
+    result = same_ray(scene, pattern)
+    assert result.figures["rays"] == pattern.ray_count >= (s.width + 1) * (s.height + 1)
+    _assert_agrees(result)
