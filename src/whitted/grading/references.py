@@ -3,7 +3,7 @@
 For each scene file, ``REFERENCES/<scene name>.exr`` (linear float32) and, next
 to it, ``<scene name>.thresholds.toml`` holding every default threshold, for
 staff to calibrate -- or a copy of the scene's own calibrated thresholds,
-``<scene file stem>.thresholds.toml`` beside the scene file, where there is
+``thresholds/<scene file stem>.toml`` in the scene's folder, where there is
 one.  An existing threshold file is kept (it may have been calibrated) unless
 ``reset_thresholds`` is set; the image is always rendered again.  The scenes render one after another in this process, or, with
 ``scheduler``, in parallel on a Dask cluster.
@@ -96,7 +96,7 @@ def write_reference(name: str, scene_path: Path, image: np.ndarray, seconds: flo
     thresholds = threshold_file_for(exr)
     kept = thresholds.is_file() and not reset_thresholds
     if not kept:
-        calibrated = scene_path.with_name(f"{scene_path.stem}.thresholds.toml")
+        calibrated = scene_path.parent / "thresholds" / f"{scene_path.stem}.toml"
         text = calibrated.read_text() if calibrated.is_file() else default_file_text(str(scene_path))
         thresholds.write_text(text)
     return {
