@@ -15,8 +15,7 @@ share of pixels off by more than 0.01).  Figures, not a pass/fail.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
+import sys
 import time
 from pathlib import Path
 
@@ -28,23 +27,13 @@ from whitted.scene.load import load_scene
 from whitted.trace.render import render
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench import machine  # noqa: E402  (benchmarks/bench.py, beside this script)
 DEFAULT_CASES = [
     (ROOT / "reference_scenes" / "whitted_1980.toml", (640, 480)),
     (ROOT / "reference_scenes" / "prim_sphere.toml", (640, 480)),
     (ROOT / "reference_scenes" / "mesh_torus.toml", (320, 240)),  # 1,152 triangles: brute force is slow
 ]
-
-
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
 
 
 def fastest(fn, repeat: int, patience: float = 5.0):
