@@ -117,5 +117,5 @@ def test_any_hit_feelers_save_tests_in_a_hierarchy_too(spd_dir):
     scene.settings.width = scene.settings.height = 32
     stats = Stats(compare_feelers=True)
     render(scene, stats=stats)
-    assert scene.settings.accel == "bvh"
+    assert scene.settings.accel == "auto"  # a BVH for its 92 primitives
     assert 0 < stats.feeler_tests < stats.closest_feeler_tests

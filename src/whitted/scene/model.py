@@ -270,7 +270,7 @@ class RenderSettings:
     stage: Literal["local", "shadows", "full"] = "full"  # the lecture's three versions
     sphere_test: Literal["quadratic", "geometric"] = "quadratic"
     polygon_test: Literal["crossing", "angle_sum"] = "crossing"
-    accel: str = "bvh"  # how the first hit is found: see whitted.accel ("none" = brute force)
+    accel: str = "auto"  # how the first hit is found: see whitted.accel (auto: none or bvh by size)
     # lecture "Soft Shadows" (see whitted.trace.shadows): for lights with a radius,
     # "none" (a hard shadow from the centre), "sampled" (shadow_samples points on
     # the sphere, a feeler to each) or "fake" (hard shadow with a penumbra ramp)
