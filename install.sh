@@ -9,7 +9,14 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 
-have_llvm() { ls /usr/lib/*/libLLVM.so.1[6-9]* /usr/lib/*/libLLVM-1[6-9]*.so* /usr/lib/*/libLLVM.so.2[0-9]* >/dev/null 2>&1; }
+have_llvm() {  # a libLLVM 16 or newer in the usual places
+    local f
+    for f in /usr/lib/*/libLLVM.so.1[6-9]* /usr/lib/*/libLLVM-1[6-9]*.so* /usr/lib/*/libLLVM.so.[2-9][0-9]* \
+             /usr/lib/llvm-1[6-9]/lib/libLLVM*.so*; do
+        [ -e "$f" ] && return 0
+    done
+    return 1
+}
 
 if ! have_llvm && command -v apt-get >/dev/null 2>&1; then
     SUDO=""
