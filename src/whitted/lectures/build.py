@@ -259,11 +259,9 @@ class _PixelRecorder:
     """A recorder for the tracer's explain hooks (see :mod:`whitted.trace.explain`)
     that counts, for every pixel, the rays of each kind its ray tree casts.
 
-    Every ray of a pixel's tree carries the pixel's index as its id.  The
-    feelers are counted where the hit points are recorded, exactly as
-    :func:`whitted.trace.shading.local_color` casts them: one per light
-    point that the surface faces (a point light is one point, a sampled
-    spherical light ``shadow_samples``)."""
+    Every ray of a pixel's tree carries the pixel's index as its id; the
+    feelers are the ones :func:`whitted.trace.shading.local_color` reports
+    casting for each light."""
 
     def __init__(self, ctx, n: int):
         from whitted.trace.stats import RAY_KINDS
@@ -277,28 +275,13 @@ class _PixelRecorder:
         return parents
 
     def hits(self, ids, hit):
-        from whitted.trace.shading import KIND_CODES
-        from whitted.trace.shadows import light_points, toward_light
-        from whitted.vector import dot
-
-        ctx = self.ctx
-        if ctx.settings.stage == "local" or len(hit.rows) == 0:
-            return
-        if ctx.model == "classic":
-            diffuse = np.ones(len(hit.rows), bool)
-        else:
-            diffuse = ctx.materials.kind[hit.mat] == KIND_CODES["diffuse"]
-        for light in ctx.lights:
-            for position, _, _ in light_points(light, ctx.settings, ctx.model, hit.q):
-                L, _ = toward_light(light, position, hit.q)
-                cast = (dot(hit.n, L) > 0.0) & diffuse
-                np.add.at(self.counts["shadow"], hit.ids[cast], 1)
+        pass
 
     def note(self, what, ids, values):
         pass
 
-    def light(self, index, ids, faces, passed, blocker, diffuse, specular):
-        pass
+    def light(self, index, ids, faces, feelers, passed, blocker, diffuse, specular):
+        np.add.at(self.counts["shadow"], ids, feelers)  # the feelers local_color cast
 
 
 @dataclass

@@ -89,12 +89,13 @@ class Recorder:
             elif what.startswith("stop_") and values[k]:
                 node.stops[what[5:]] = str(values[k])
 
-    def light(self, index, ids, faces, passed, blocker, diffuse, specular):
+    def light(self, index, ids, faces, feelers, passed, blocker, diffuse, specular):
         if ids is None:
             return
         for k, i in enumerate(ids):
             light = self.scene.lights[index]
-            entry = dict(index=index, name=light.name, faces=bool(faces[k]), passed=float(passed[k]),
+            entry = dict(index=index, name=light.name, faces=bool(faces[k]), feelers=int(feelers[k]),
+                         passed=float(passed[k]),
                          blocker=None, diffuse=np.array(diffuse[k]), specular=np.array(specular[k]))
             if blocker[k] >= 0:
                 entry["blocker"] = self.scene.objects[blocker[k]].name or f"object {blocker[k]}"

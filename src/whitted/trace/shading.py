@@ -115,6 +115,7 @@ def local_color(ctx, hit, use_feelers: bool) -> np.ndarray:
     diffuse_surface = np.ones(n, bool) if model == "classic" else mt.kind[hit.mat] == KIND_CODES["diffuse"]
     for index, light in enumerate(ctx.lights):  # a few lights, not rays
         faces = np.zeros(n, bool)
+        feelers = np.zeros(n, dtype=np.int64)  # feelers cast from each hit toward this light
         passed = np.zeros(n)
         blocker = np.full(n, -1)
         diffuse = np.zeros((n, 3))
@@ -128,6 +129,7 @@ def local_color(ctx, hit, use_feelers: bool) -> np.ndarray:
             faces[candidates] = True
             share = np.ones(len(candidates))
             if use_feelers:
+                feelers[candidates] += 1
                 # "if (feeler ray from q toward L does not intersect the surface of any object before reaching L)"
                 at = position if position is None or position.ndim == 1 else position[candidates]
                 share, blocked_by = feeler(ctx, light, at, hit.q[candidates], hit.n[candidates])
@@ -154,7 +156,7 @@ def local_color(ctx, hit, use_feelers: bool) -> np.ndarray:
             diffuse[lit] += d_term
             specular[lit] += s_term
         computed += diffuse + specular
-        ctx.record_light(index, hit.ids, faces, passed, blocker, diffuse, specular)
+        ctx.record_light(index, hit.ids, faces, feelers, passed, blocker, diffuse, specular)
     return computed
 
 

@@ -66,9 +66,9 @@ class TraceContext:
         if self.recorder is not None:
             self.recorder.note(what, ids, values)
 
-    def record_light(self, index, ids, faces, passed, blocker, diffuse, specular):
+    def record_light(self, index, ids, faces, feelers, passed, blocker, diffuse, specular):
         if self.recorder is not None:
-            self.recorder.light(index, ids, faces, passed, blocker, diffuse, specular)
+            self.recorder.light(index, ids, faces, feelers, passed, blocker, diffuse, specular)
 
 
 @dataclass
