@@ -47,10 +47,6 @@ class SamplePattern:
             )
         return image.reshape(self.height, self.width, 3)
 
-    def samples_of_pixel(self, row: int, col: int) -> np.ndarray:
-        """Indices of the samples that contribute to one pixel (for ``explain``)."""
-        return self.sample[self.pixel == row * self.width + col]
-
 
 def pixel_centres(width: int, height: int) -> SamplePattern:
     """No antialiasing: one ray through the centre of each pixel (the contract)."""

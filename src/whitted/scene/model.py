@@ -21,18 +21,6 @@ Vec3 = np.ndarray
 RGB = np.ndarray
 
 
-def vec3(values, name: str = "vector") -> np.ndarray:
-    """A float64 array of shape (3,), with a clear error for anything else."""
-    a = np.asarray(values, dtype=np.float64)
-    if a.shape == ():
-        a = np.full(3, float(a))
-    if a.shape != (3,):
-        raise ValueError(f"{name} must have 3 components, got {np.shape(values)}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {a.tolist()}")
-    return a
-
-
 # --------------------------------------------------------------------------
 # Camera
 # --------------------------------------------------------------------------
