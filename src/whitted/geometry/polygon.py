@@ -55,6 +55,16 @@ def inside_angle_sum(points: np.ndarray, polygons: np.ndarray) -> np.ndarray:
 
 
 @jitable
+def edge_crosses(px, py, ax, ay, bx, by):
+    """Does the edge from (ax, ay) to (bx, by) cross the half-line from (px, py) towards +u?"""
+    # The edge straddles the line v = py (half-open, so a vertex counts once).
+    straddles = (ay > py) != (by > py)
+    # u where the edge meets that line (by != ay wherever it straddles).
+    u = ax + (py - ay) * (bx - ax) / np.where(straddles, by - ay, 1.0)
+    return straddles & (px < u)
+
+
+@jitable
 def inside_crossing(points: np.ndarray, polygons: np.ndarray) -> np.ndarray:
     """Crossing number: points (M, 2) inside 2D polygons (M, K, 2)?"""
     # Crossing test: count edges crossed by the half-line from the point towards +u.
@@ -62,18 +72,116 @@ def inside_crossing(points: np.ndarray, polygons: np.ndarray) -> np.ndarray:
     crossings = 0.0 * px  # zeros, one per point
     k = polygons.shape[-2]
     for i in range(k):
-        ax, ay = polygons[..., i, 0], polygons[..., i, 1]
-        bx, by = polygons[..., (i + 1) % k, 0], polygons[..., (i + 1) % k, 1]
-        # The edge straddles the line v = py (half-open, so a vertex counts once).
-        straddles = (ay > py) != (by > py)
-        # u where the edge meets that line (by != ay wherever it straddles).
-        u = ax + (py - ay) * (bx - ax) / np.where(straddles, by - ay, 1.0)
-        crossings += straddles & (px < u)
+        j = (i + 1) % k  # edge i: from vertex i to the next
+        crossings += edge_crosses(px, py, polygons[..., i, 0], polygons[..., i, 1], polygons[..., j, 0],
+                                  polygons[..., j, 1])
     # An odd number of crossings: inside.
     return crossings % 2.0 == 1.0
 
 
+# -- bands: the crossing test over the edges near the point only ---------------
+# Only an edge that straddles the line v = py can count.  A polygon of many
+# vertices is cut, at build time, into horizontal bands of equal height; each
+# band lists the edges whose v-range [min v, max v] meets it.  The band of a
+# value v is ``band_of(v)``, a monotone function of v (a subtraction, a product
+# by a positive number and a floor, each monotone in IEEE arithmetic), and an
+# edge is listed in the bands from band_of(min v) to band_of(max v).  An edge
+# that straddles v = py has min v <= py < max v, so band_of(min v) <= band_of(py)
+# <= band_of(max v): it is listed in the point's band.  The crossing count over
+# the band's edges is therefore the count over all edges, edge by edge the same
+# formula (edge_crosses).  A point with py outside [min v, max v) of the whole
+# polygon is straddled by no edge: outside, with no edge tested.
+BAND_MIN_VERTICES = 16  # below this, looping over all edges is as fast (measured: numpy breaks even near 14, compiled near 8)
+BANDS_PER_EDGE = 1.0  # bands per edge of a banded polygon
+
+
+@jitable
+def band_of(v, lo, scale, bands):
+    """The band (as a float) of the value v >= lo: floor((v - lo) * scale), at most bands - 1."""
+    return np.minimum(np.floor((v - lo) * scale), bands - 1.0)
+
+
+def crossing_bands(polygon: np.ndarray):
+    """The bands of one 2D polygon (k, 2): ((lo, hi, scale), block), or None
+    where its v-range is too thin to cut.  ``block`` (int64): the band count
+    B, then B + 1 offsets (from the block's start) of the bands' edge lists,
+    then the lists (edge i runs from vertex i to vertex i + 1, mod k)."""
+    k = len(polygon)
+    a_v, b_v = polygon[:, 1], np.roll(polygon[:, 1], -1)
+    lo, hi = float(a_v.min()), float(a_v.max())
+    bands = max(1, int(round(k * BANDS_PER_EDGE)))
+    with np.errstate(divide="ignore", over="ignore"):
+        scale = bands / (hi - lo) if hi > lo else np.inf
+    if not np.isfinite(scale):
+        return None
+    edges = np.flatnonzero(a_v != b_v)  # a level edge never straddles
+    first = band_of(np.minimum(a_v, b_v)[edges], lo, scale, bands).astype(np.int64)
+    last = band_of(np.maximum(a_v, b_v)[edges], lo, scale, bands).astype(np.int64)
+    n = last - first + 1
+    start = np.cumsum(n) - n
+    band = np.repeat(first - start, n) + np.arange(int(n.sum()))  # each listing's band
+    listed = np.repeat(edges, n)[np.argsort(band, kind="stable")]
+    offsets = 2 + bands + np.concatenate([[0], np.cumsum(np.bincount(band, minlength=bands))])
+    return (lo, hi, scale), np.concatenate([[bands], offsets, listed]).astype(np.int64)
+
+
+def polygon_bands(vertices_2d: np.ndarray, counts: np.ndarray, minimum: int = BAND_MIN_VERTICES):
+    """Bands of the polygons with at least ``minimum`` vertices: per polygon
+    the start of its block in one table (-1: no bands) and (lo, hi, scale); the table."""
+    start = np.full(len(counts), -1, dtype=np.int64)
+    v = np.zeros((len(counts), 3))
+    blocks, size = [], 0
+    for i in np.flatnonzero(counts >= minimum):  # building the group, not tracing
+        made = crossing_bands(vertices_2d[i, : counts[i]])
+        if made is not None:
+            v[i], block = made
+            start[i], size = size, size + len(block)
+            blocks.append(block)
+    table = np.concatenate(blocks) if blocks else np.zeros(0, dtype=np.int64)
+    return start, v, table
+
+
+@jitable
+def inside_crossing_banded(px, py, polygon, band_v, block):
+    """The crossing test of one point (px, py) in one banded 2D polygon (k, 2)
+    (``band_v``, ``block``: its bands, from :func:`crossing_bands`), over the
+    edges of the point's band only; :func:`inside_crossing`'s answer."""
+    if not (py >= band_v[0] and py < band_v[1]):  # no edge straddles v = py (nor a NaN)
+        return False
+    b = int(band_of(py, band_v[0], band_v[2], block[0] * 1.0))
+    k = polygon.shape[0]
+    crossings = 0
+    for j in range(block[1 + b], block[2 + b]):
+        i = block[j]
+        n = i + 1 if i + 1 < k else 0
+        crossings += edge_crosses(px, py, polygon[i, 0], polygon[i, 1], polygon[n, 0], polygon[n, 1])
+    return crossings % 2 == 1
+
+
+def inside_crossing_bands(points, prims, vertices_2d, counts, band_start, band_v, table):
+    """The crossing test of points (M, 2) in banded polygons ``prims`` (M,) of a
+    group, on arrays: each point paired with the edges of its band, the pairs
+    through :func:`edge_crosses`, the crossings counted per point."""
+    px, py = points[:, 0], points[:, 1]
+    lo, hi, scale = band_v[prims, 0], band_v[prims, 1], band_v[prims, 2]
+    near = np.flatnonzero((py >= lo) & (py < hi))  # elsewhere no edge straddles v = py
+    q, s = prims[near], band_start[prims[near]]
+    b = band_of(py[near], lo[near], scale[near], table[s] * 1.0).astype(np.int64)
+    first, stop = s + table[s + 1 + b], s + table[s + 2 + b]
+    n = stop - first
+    pair = np.repeat(np.arange(len(near)), n)  # the point of each (point, edge) pair
+    edge = table[np.repeat(first - (np.cumsum(n) - n), n) + np.arange(int(n.sum()))]
+    poly = q[pair]
+    following = np.where(edge + 1 < counts[poly], edge + 1, 0)
+    a, b2 = vertices_2d[poly, edge], vertices_2d[poly, following]
+    crosses = edge_crosses(px[near][pair], py[near][pair], a[:, 0], a[:, 1], b2[:, 0], b2[:, 1])
+    inside = np.zeros(len(points), dtype=bool)
+    inside[near] = np.bincount(pair, weights=crosses, minlength=len(near)) % 2.0 == 1.0
+    return inside
+
+
 INSIDE_TESTS = {"crossing": inside_crossing, "angle_sum": inside_angle_sum}
+_OWN_CROSSING = inside_crossing  # the bands stand in for it, not for a replacement (a student's)
 
 
 def pad_vertices(polygons: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -107,6 +215,9 @@ class PolygonGroup(PrimitiveGroup):
         dominant = np.argmax(np.abs(self.plane_normals), axis=1)
         self.axes = np.stack([(dominant + 1) % 3, (dominant + 2) % 3], axis=1)  # (P, 2)
         self.vertices_2d = np.take_along_axis(self.vertices, self.axes[:, None, :], axis=2)
+        # the crossing test's bands, for the polygons of many vertices (band_start -1: none)
+        self.band_start, self.band_v, self.band_table = polygon_bands(
+            self.vertices_2d, self.counts, BAND_MIN_VERTICES if inside_test == "crossing" else np.inf)
 
     def hit_distance(self, origins, directions, prims, t_min=0.0):
         # Lecture: first the plane equation ...
@@ -118,7 +229,13 @@ class PolygonGroup(PrimitiveGroup):
         points_2d = np.take_along_axis(points, self.axes[p], axis=1)
         test, counts = INSIDE_TESTS[self.inside_test], self.counts[p]
         inside = np.empty(len(cand), dtype=bool)
-        for k in np.unique(counts):  # one pass per vertex count: no polygon pays for the largest
+        banded = self.band_start[p] >= 0
+        if test is _OWN_CROSSING and banded.any():  # the project's own test: over the edges near each point
+            sel = np.flatnonzero(banded)
+            inside[sel] = inside_crossing_bands(points_2d[sel], p[sel], self.vertices_2d, self.counts,
+                                                self.band_start, self.band_v, self.band_table)
+            counts = np.where(banded, 0, counts)
+        for k in np.unique(counts[counts > 0]):  # one pass per vertex count: no polygon pays for the largest
             sel = np.flatnonzero(counts == k)
             inside[sel] = test(points_2d[sel], self.vertices_2d[:, :k][p[sel]])
         t[cand[~inside]] = np.inf

@@ -64,6 +64,7 @@ def unsupported(groups) -> str:
 
     modules = {"hit_distance_quadratic": sphere, "hit_distance_geometric": sphere, "hit_distance_triangles": triangle,
                "hit_distance_plane": plane, "inside_crossing": polygon, "inside_angle_sum": polygon,
+               "edge_crosses": polygon, "band_of": polygon, "inside_crossing_banded": polygon,
                "hit_distance_box": box, "hit_distance_cone": cone}
     names = [group.kind for group in groups]
     if len(set(names)) < len(names):
@@ -87,12 +88,15 @@ DATA = (
     ("plane", "plane_normals", (0, 3), np.float64), ("plane", "offsets", (0,), np.float64),
     ("polygon", "plane_normals", (0, 3), np.float64), ("polygon", "offsets", (0,), np.float64),
     ("polygon", "axes", (0, 2), np.int64), ("polygon", "vertices_2d", (0, 3, 2), np.float64),
-    ("polygon", "counts", (0,), np.int64),
+    ("polygon", "counts", (0,), np.int64), ("polygon", "band_start", (0,), np.int64),
+    ("polygon", "band_v", (0, 3), np.float64), ("polygon", "band_table", (0,), np.int64),
     ("box", "lo", (0, 3), np.float64), ("box", "hi", (0, 3), np.float64),
     ("cone", "bases", (0, 3), np.float64), ("cone", "axes", (0, 3), np.float64),
     ("cone", "heights", (0,), np.float64), ("cone", "base_radii", (0,), np.float64),
     ("cone", "slopes", (0,), np.float64),
 )
+# arrays of DATA whose entries index another of them (-1: none): shifted when levels are concatenated
+POINTERS = {("polygon", "band_start"): ("polygon", "band_table")}
 
 
 def walk_in_parallel(kernel, n: int, arguments: tuple) -> None:

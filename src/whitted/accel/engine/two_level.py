@@ -34,7 +34,7 @@ import numpy as np
 
 from whitted import kernels
 from whitted.accel.core import PrimitiveTable
-from whitted.accel.engine import DATA, CompiledBVH, unsupported, walk_in_parallel
+from whitted.accel.engine import DATA, POINTERS, CompiledBVH, unsupported, walk_in_parallel
 from whitted.accel.engine.kinds import BOX_TESTS, INSTANCE_TESTS, KINDS, NO_HIT, NODES_VISITED, RAYS_PER_TASK
 from whitted.accel.interface import Hits, Query
 from whitted.geometry.instance import InstanceGroup
@@ -81,8 +81,13 @@ def _concatenated(levels: list[CompiledBVH]):
         for k in first_of:
             kind_offset[k] += len(lv.data[first_of[k]])
     data = []
+    keys = [(k, name) for k, name, *_ in DATA]
     for i, (_, _, shape, dtype) in enumerate(DATA):
         parts = [lv.data[i] for lv in levels]
+        if keys[i] in POINTERS:  # indices into another array: past the earlier levels' part of it
+            target = keys.index(POINTERS[keys[i]])
+            shift = np.cumsum([0] + [len(lv.data[target]) for lv in levels[:-1]])
+            parts = [np.where(p >= 0, p + off, p) for p, off in zip(parts, shift)]
         if len(shape) == 3:  # polygons' 2D vertices: padded to the longest polygon (its count says how many count)
             width = max(p.shape[1] for p in parts)
             parts = [np.pad(p, ((0, 0), (0, width - p.shape[1]), (0, 0))) for p in parts]

@@ -19,7 +19,7 @@ from whitted.accel.engine.kinds import (BOX, BOX_TESTS, CONE, KINDS, NO_HIT, NOD
 from whitted.geometry.box import hit_distance_box
 from whitted.geometry.cone import hit_distance_cone
 from whitted.geometry.plane import hit_distance_plane
-from whitted.geometry.polygon import inside_angle_sum, inside_crossing
+from whitted.geometry.polygon import edge_crosses, inside_angle_sum, inside_crossing, inside_crossing_banded
 from whitted.geometry.sphere import hit_distance_geometric, hit_distance_quadratic
 from whitted.geometry.triangle import hit_distance_triangles
 from whitted.kernels import compiled
@@ -30,7 +30,7 @@ ROUTINES = {
     SPHERE_GEOMETRIC: (hit_distance_geometric,),
     TRIANGLE: (hit_distance_triangles,),
     PLANE: (hit_distance_plane,),
-    POLYGON_CROSSING: (hit_distance_plane, inside_crossing),
+    POLYGON_CROSSING: (hit_distance_plane, inside_crossing, inside_crossing_banded, edge_crosses),
     POLYGON_ANGLE_SUM: (hit_distance_plane, inside_angle_sum),
     BOX: (hit_distance_box,),
     CONE: (hit_distance_cone,),
@@ -48,8 +48,8 @@ def hit_one(kind, k, o, d, t_min, data, scratch):
 
     ``scratch`` (3, 3): room for the routines that index their vectors
     (``v[..., axis]``) and so take small arrays rather than tuples."""
-    (sph_c, sph_r, tri_v0, tri_v1, tri_v2, pl_n, pl_d, pg_n, pg_d, pg_axes, pg_v2d, pg_count,
-     box_lo, box_hi, cone_base, cone_axis, cone_height, cone_r0, cone_slope) = data
+    (sph_c, sph_r, tri_v0, tri_v1, tri_v2, pl_n, pl_d, pg_n, pg_d, pg_axes, pg_v2d, pg_count, pg_band_start,
+     pg_band_v, pg_band_table, box_lo, box_hi, cone_base, cone_axis, cone_height, cone_r0, cone_slope) = data
     if kind == SPHERE_QUADRATIC:
         return hit_distance_quadratic(o, d, _row(sph_c, k), sph_r[k], t_min)
     if kind == SPHERE_GEOMETRIC:
@@ -76,7 +76,10 @@ def hit_one(kind, k, o, d, t_min, data, scratch):
     p2[0] = o[a0] + t * d[a0]
     p2[1] = o[a1] + t * d[a1]
     polygon = pg_v2d[k, : pg_count[k]]
-    if kind == POLYGON_CROSSING:
+    start = pg_band_start[k]
+    if kind == POLYGON_CROSSING and start >= 0:  # a polygon of many vertices: the edges of the point's band
+        inside = inside_crossing_banded(p2[0], p2[1], polygon, pg_band_v[k], pg_band_table[start:])
+    elif kind == POLYGON_CROSSING:
         inside = inside_crossing(p2, polygon)
     else:
         inside = inside_angle_sum(p2, polygon)
