@@ -21,6 +21,14 @@ largest count K by repeating their last vertex, so the padded edges have zero
 length and change neither test (nor Newell's normal).  The inside test runs
 once per vertex count present, on the polygons of that count, so a quad does
 not pay for a 144-gon in the same group.
+
+A polygon of many vertices (the SPD gears' 144-sided faces) does not pay for
+all its edges either: the crossing test counts only edges that straddle the
+line through the point, so the group cuts such a polygon into horizontal
+bands and lists in each the edges that reach into it; a point is tested
+against its band's edges only (:func:`inside_crossing_banded` per point in
+the compiled engine, :func:`inside_crossing_bands` on arrays), by the same
+per-edge formula :func:`edge_crosses` -- so with the same answer, bit for bit.
 """
 
 from __future__ import annotations
@@ -90,8 +98,10 @@ def inside_crossing(points: np.ndarray, polygons: np.ndarray) -> np.ndarray:
 # <= band_of(max v): it is listed in the point's band.  The crossing count over
 # the band's edges is therefore the count over all edges, edge by edge the same
 # formula (edge_crosses).  A point with py outside [min v, max v) of the whole
-# polygon is straddled by no edge: outside, with no edge tested.
-BAND_MIN_VERTICES = 16  # below this, looping over all edges is as fast (measured: numpy breaks even near 14, compiled near 8)
+# polygon is straddled by no edge: outside, with no edge tested.  (numba
+# compiles band_of without fast-math: the same IEEE operations, so the engine's
+# band of a value is the build's.)
+BAND_MIN_VERTICES = 16  # fewer vertices: all edges are as fast (measured: numpy breaks even near 14, compiled near 8)
 BANDS_PER_EDGE = 1.0  # bands per edge of a banded polygon
 
 
