@@ -6,15 +6,22 @@ pixel centres by default); they are traced in bundles of ``RAYS_PER_BUNDLE``
 consecutive rays (tiles of image rows), in worker processes when
 ``workers > 1``, and reduced into pixels by the pattern.  A ray's colour
 does not depend on the bundle it travels in, so any number of workers gives
-the same bytes.
+the same bytes.  The worker processes stay from one render to the next
+(:func:`worker_pool`); each render hands them its own prepared scene.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import pickle
+import shutil
+import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-import multiprocessing
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 
@@ -34,7 +41,10 @@ MIN_BUNDLE = 1024  # of at least this many rays (a bundle's fixed cost: a few do
 # module (the default's), the tracer, and the compiled kernels (loaded last: see accel/engine/warm.py)
 WORKER_PRELOAD = ["__main__", "whitted.trace.render", "whitted.accel.engine.warm"]
 
-_worker_ctx: TraceContext | None = None  # the prepared scene, in a worker process
+INLINE_SCENE_BYTES = 1 << 20  # a prepared scene up to this size travels with each bundle, a bigger one in a file
+_worker_ctx: tuple | None = None  # (render token, prepared scene), in a worker process
+_pool: tuple[int, int, ProcessPoolExecutor] | None = None  # (pid, workers, pool) of the process that renders
+_renders = 0  # renders with workers so far in this process: the scenes' tokens
 
 
 def default_workers() -> int:
@@ -64,16 +74,90 @@ def _trace_bundle(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray
     return colours
 
 
-def _init_worker(ctx: TraceContext, threads: int) -> None:
-    global _worker_ctx
-    _worker_ctx = ctx
+def _init_worker(threads: int) -> None:
     kernels.set_threads(threads)  # the compiled engine's threads: the cores shared out, no oversubscription
 
 
-def _worker_bundle(origins: np.ndarray, directions: np.ndarray, keys: np.ndarray) -> tuple[np.ndarray, Stats]:
-    ctx = _worker_ctx
+def _worker_bundle(token: tuple[int, int], scene: bytes | str, origins: np.ndarray, directions: np.ndarray,
+                   keys: np.ndarray) -> tuple[np.ndarray, Stats]:
+    """A bundle in a worker: the prepared scene of render ``token`` -- unpickled from ``scene``
+    (its bytes, or the file holding them) on the worker's first bundle of that render, then kept."""
+    global _worker_ctx
+    if _worker_ctx is None or _worker_ctx[0] != token:
+        _worker_ctx = None  # the last render's scene goes before this one's arrives
+        data = scene if isinstance(scene, bytes) else Path(scene).read_bytes()
+        _worker_ctx = (token, pickle.loads(data))
+    ctx = _worker_ctx[1]
     ctx.stats = Stats(compare_feelers=ctx.stats.compare_feelers)
     return _trace_bundle(ctx, origins, directions, keys), ctx.stats
+
+
+def worker_pool(workers: int) -> ProcessPoolExecutor:
+    """This process's worker processes, kept from one render to the next: a
+    second render (a notebook's, a benchmark's, the lectures') finds them
+    started, their tracer imported and their memory grown.  Made again when
+    the number of workers changes or a worker died."""
+    global _pool
+    if _pool is not None and _pool[:2] == (os.getpid(), workers):
+        return _pool[2]
+    if _pool is not None and _pool[0] == os.getpid():
+        _pool[2].shutdown(wait=False, cancel_futures=True)
+    pool = ProcessPoolExecutor(workers, mp_context=worker_context(), initializer=_init_worker,
+                               initargs=(max(1, default_workers() // workers),))
+    _pool = (os.getpid(), workers, pool)  # a forked child makes its own
+    return pool
+
+
+@contextmanager
+def scene_for_workers(ctx: TraceContext):
+    """The prepared scene as the workers get it: its pickled bytes, sent with each bundle when
+    small; else the name of a temporary file holding them, which each worker reads once."""
+    data = pickle.dumps(ctx, protocol=pickle.HIGHEST_PROTOCOL)
+    folder = None
+    if len(data) > INLINE_SCENE_BYTES:
+        try:
+            folder = tempfile.mkdtemp(prefix="whitted-scene-")
+            Path(folder, "scene.pickle").write_bytes(data)
+        except OSError:  # no temporary folder to write in: the bytes travel with each bundle
+            folder = None
+    try:
+        yield data if folder is None else str(Path(folder, "scene.pickle"))
+    finally:
+        if folder is not None:
+            shutil.rmtree(folder, ignore_errors=True)
+
+
+def _in_workers(ctx: TraceContext, workers: int, bundles: list[tuple[int, int]], origins: np.ndarray,
+                directions: np.ndarray, keys: np.ndarray):
+    """Trace the bundles in the worker processes: yields ((a, b), (colours, counts)) as they finish."""
+    global _pool, _renders
+    _renders += 1
+    token = (os.getpid(), _renders)  # the workers keep the prepared scene of this render, by its token
+    futures: dict = {}
+    with scene_for_workers(ctx) as scene:
+        try:
+            for attempt in (1, 2):
+                pool = worker_pool(workers)
+                try:
+                    futures = {pool.submit(_worker_bundle, token, scene, origins[a:b], directions[a:b],
+                                           keys[a:b]): (a, b) for a, b in bundles}
+                    break
+                except BrokenProcessPool:  # a worker of an earlier render died: new workers, once
+                    _pool = None
+                    if attempt == 2:
+                        raise
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+        except BrokenProcessPool:  # a worker died: new workers next time
+            _pool = None
+            raise
+        except BaseException as exc:  # a bundle's error, or Ctrl-C: the bundles not started are dropped
+            for future in futures:
+                future.cancel()
+            if not isinstance(exc, Exception):  # interrupted: the running bundles are stopped too
+                _pool = None
+                pool.shutdown(wait=False, cancel_futures=True)
+            raise
 
 
 def trace_rays(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray, progress: bool = False,
@@ -96,18 +180,11 @@ def trace_rays(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray, p
     start_time = time.perf_counter()
     workers = min(workers, len(bundles))
     if workers > 1:
-        # Worker processes get the prepared scene once each and return colours and counts.
-        with ProcessPoolExecutor(workers, mp_context=worker_context(),
-                                 initializer=_init_worker,
-                                 initargs=(ctx, max(1, default_workers() // workers))) as pool:
-            futures = {pool.submit(_worker_bundle, origins[a:b], directions[a:b], keys[a:b]): (a, b)
-                       for a, b in bundles}
-            for future in as_completed(futures):
-                a, b = futures[future]
-                out[a:b], stats = future.result()
-                ctx.stats.merge(stats)
-                if bar is not None:
-                    bar.update(b - a)
+        for (a, b), (colours, stats) in _in_workers(ctx, workers, bundles, origins, directions, keys):
+            out[a:b] = colours
+            ctx.stats.merge(stats)
+            if bar is not None:
+                bar.update(b - a)
     else:
         for a, b in bundles:  # bundles of rays, not single rays
             out[a:b] = _trace_bundle(ctx, origins[a:b], directions[a:b], keys[a:b])
