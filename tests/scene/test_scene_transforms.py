@@ -227,3 +227,32 @@ texture = { type = "image", file = "nowhere.png" }
     assert main(["render", str(path), "-o", str(tmp_path / "x.png")]) == 2
     err = capsys.readouterr().err
     assert f"{path}:{line_of(path, 'nowhere.png')}:" in err and err.count("\n") == 1
+
+
+def test_a_plane_in_a_group_keeps_its_planar_texture_coordinates(tmp_path):
+    """An image on a plane repeats every uv_scale scene units, whether the plane is an object or
+    a member of a group placed by an instance: the same image, and not the texture's one colour
+    that (u, v) in [0, 1] on a stretch of the plane would give."""
+    from PIL import Image
+
+    from whitted.trace.render import render
+
+    checks = np.indices((8, 8)).sum(axis=0) % 2  # an 8x8 checkerboard
+    Image.fromarray(np.where(checks[..., None] == 1, 230, 20).astype(np.uint8).repeat(3, axis=2)).save(
+        tmp_path / "checks.png")
+    material = """
+[materials.wall]
+ka = 0.5
+kd = 0.5
+texture = { type = "image", file = "checks.png", uv_scale = 2 }
+"""
+    plane = """type = "plane"
+point = [0, -1, 0]
+normal = [0, 1, 0]
+material = "wall"
+"""
+    direct = render(load_toml(scene_file(tmp_path, material + "\n[[objects]]\n" + plane)))
+    grouped = render(load_toml(scene_file(tmp_path, material + "\n[groups.floor]\n[[groups.floor.objects]]\n" + plane
+                                          + '\n[[objects]]\ntype = "instance"\ngroup = "floor"\n')))
+    np.testing.assert_array_equal(grouped, direct)
+    assert direct.std(axis=(0, 1)).min() > 0.05  # the checks show: not one texel's colour everywhere

@@ -59,6 +59,12 @@ class PrimitiveGroup(ABC):
         without a parameterisation give (0, 0)."""
         return np.zeros((len(points), 2))
 
+    def planar_uv(self, prims: np.ndarray) -> np.ndarray:
+        """Which prims' :meth:`surface_uv` are planar coordinates in scene units
+        (a plane's, which an image texture divides by its ``uv_scale``) rather than
+        a parameterisation over [0, 1]: none, but for planes."""
+        return np.zeros(len(prims), bool)
+
     def edge_distance(self, points: np.ndarray, directions: np.ndarray, prims: np.ndarray) -> np.ndarray:
         """How far inside its silhouette the ray (direction, through its hit
         point) meets the primitive, as seen along the ray (for the fake soft

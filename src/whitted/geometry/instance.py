@@ -145,6 +145,14 @@ class InstanceGroup(PrimitiveGroup):
     def surface_uv(self, points, prims):
         return self._per_inner_group(points, prims, "surface_uv", columns=2)[1][0]
 
+    def planar_uv(self, prims):
+        _, group, prim = self._split(prims)
+        out = np.zeros(len(prims), bool)
+        for g in np.unique(group):
+            sel = np.flatnonzero(group == g)
+            out[sel] = self.inner_groups[g].planar_uv(prim[sel])
+        return out
+
     def edge_distance(self, points, directions, prims):
         instance, group, prim = self._split(prims)
         inv = self.inverses[instance]

@@ -76,6 +76,9 @@ class PlaneGroup(PrimitiveGroup):
         w = points + self.offsets[prims][:, None] * n
         return np.stack([dot(w, u), dot(w, v)], axis=1)
 
+    def planar_uv(self, prims):
+        return np.ones(len(prims), bool)
+
     def bounds(self):
         # An infinite plane is unbounded.
         shape = self.plane_normals.shape

@@ -131,6 +131,9 @@ class TransformedGroup(PrimitiveGroup):
         inv = self.inverses[self.which[prims]]
         return self.inner.surface_uv(point_to_object_space(inv, points), prims)
 
+    def planar_uv(self, prims):
+        return self.inner.planar_uv(prims)
+
     def object_points(self, points, prims):
         """Hit points in object space (for textures with their own transform)."""
         return point_to_object_space(self.inverses[self.which[prims]], points)

@@ -122,6 +122,6 @@ def textured_color(ctx, hit, color: np.ndarray) -> np.ndarray:
             k = np.flatnonzero(hit.group[sel] == g)
             group = ctx.groups[g]
             uv[k] = group.surface_uv(q[k], hit.prim[sel][k])
-            planar[k] = group.kind in ("plane", "transformed plane")
+            planar[k] = group.planar_uv(hit.prim[sel][k])
         color[sel] = textures.image_color(texture, uv, planar)
     return color
