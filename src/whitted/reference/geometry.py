@@ -374,11 +374,8 @@ def plane_rings(centre, normal, inner: float, outer: float) -> tuple[np.ndarray,
     whose sizes double from ``inner``: each triangle's vertices are about as
     far from the centre as its points, so float32 hit points stay as exact as
     the ray itself (one huge quad would lose 1e-4 of its size everywhere)."""
-    n = np.asarray(normal, float)
-    helper = np.eye(3)[int(np.argmin(np.abs(n)))]
-    u = np.cross(helper, n)
-    u /= np.linalg.norm(u)
-    v = np.cross(n, u)  # (u, v, n) right-handed: triangles wound (u, v) face n
+    # the plane's own axes, (u, v, n) right-handed: triangles wound (u, v) face n
+    u, v = (axis[0] for axis in plane_axes(np.asarray(normal, float)[None]))
     corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], float)  # counter-clockwise in (u, v)
     sizes = [inner]
     while sizes[-1] < outer:
