@@ -7,7 +7,7 @@
 The SPD rules: 512x512 pixels, rays through the 513x513 pixel corners (each
 pixel the mean of its four), ray tree depth 5 with the eye ray as 1 (our
 ``max_depth 4``), no weight cut-off (``min_weight 0``), rules 8 and 9 on
-reflection and refraction rays (:func:`spd_rules`).  By default every
+reflection and refraction rays and the offset of secondary rays (:func:`spd_rules`).  By default every
 database is generated (``whitted.spd``) at the size Haines published counts
 for -- his default sizes, and size 12 for the teapot -- plus the later
 databases (``shells``, ``lattice``, ``jacks``, ``sombrero``, ``sample``) at
@@ -114,11 +114,24 @@ def spd_rules(scene):
     Rule 9: under total internal reflection no refraction ray is spawned, a
     reflection ray still is: one ray, the tracer's ``tir_rule = "merged"``
     (the default, the rendering contract's, sends a second ray along the
-    mirror direction)."""
+    mirror direction).
+
+    The rays' offset: the SPD's rules name none; a ray tree is defined by
+    exact geometry, secondary rays starting *on* the surface.  Rays start
+    ``ray_epsilon = "float64"`` off it: Mitsuba's rule, (1 + max|q|) x 1500
+    machine epsilons, for the float64 arithmetic the tracer does (2e-12 at
+    the rings' 18 units) instead of float32's (the contract's default, which
+    the comparison with Mitsuba's float32 variants needs: 1.7e-3 there).
+    float32's offset moves each secondary ray sideways by up to 2% of the
+    rings' tube radius, and systematically away from the neighbouring tubes
+    (README, rings); with float64's the counts are those of the limit of a
+    vanishing offset (0.01 of float32's and smaller give the same, to
+    chaotic noise of about 10 rays), and no ray starts inside a solid."""
     for material in scene.materials.values():
         if getattr(material, "coef_trans", 0.0) > 0.0 and getattr(material, "coef_refl", 1.0) == 0.0:
             material.coef_refl = 1e-300
     scene.settings.tir_rule = "merged"
+    scene.settings.ray_epsilon = "float64"
     return scene
 
 
@@ -282,7 +295,8 @@ def main(argv: list[str] | None = None, mitsuba_time: Callable | None = None) ->
         mitsuba_time = mitsuba_warm_seconds
     structures = [a.strip() for a in args.accel.split(",") if a.strip()]
     print(f"machine: {machine()}")
-    print(f"SPD rules: {args.size}x{args.size}, corner rays, max_depth 4, min_weight 0, tir_rule merged; "
+    print(f"SPD rules: {args.size}x{args.size}, corner rays, max_depth 4, min_weight 0, tir_rule merged, "
+          f"ray_epsilon float64; "
           f"structures: {', '.join(structures)}")
     agree = count_table(structures, args.size, args.scenes)
     if not args.no_goals:

@@ -61,7 +61,8 @@ def load_dict(data: dict, source: str = "<dict>") -> Scene:
 
 # The settings a render may override: the command line's options, by keyword.
 OVERRIDES = ("width", "height", "max_depth", "min_weight", "stage", "sphere_test", "polygon_test", "accel",
-             "soft_shadows", "shadow_samples", "transparent_shadows", "tir_rule")
+             "soft_shadows", "shadow_samples", "transparent_shadows", "tir_rule",
+             "ray_epsilon")
 
 
 def with_overrides(scene: Scene, option=lambda name: name, seed: int | None = None, **values) -> Scene:
@@ -182,7 +183,8 @@ def render(scene: Scene, *, aa: str = "none", seed: int | None = None, workers: 
     (one alone keeps the aspect ratio), ``max_depth``, ``min_weight``,
     ``stage`` ("local", "shadows", "full"), ``sphere_test``,
     ``polygon_test``, ``accel``, ``soft_shadows``, ``shadow_samples``,
-    ``transparent_shadows``, ``tir_rule`` ("mirror_ray", "merged"); ``aa`` ("none", "supersample:K[:jitter]",
+    ``transparent_shadows``, ``tir_rule`` ("mirror_ray", "merged"), ``ray_epsilon``
+    ("float32", "float64": the spawn offset's precision); ``aa`` ("none", "supersample:K[:jitter]",
     "corners", "adaptive[:THRESHOLD[:DEPTH]]"), ``seed``, ``workers`` (1 by
     default here; None: every core), ``stats`` (also count what closest-hit
     feelers would cost).  The scene itself is not changed.  ``img.stats``

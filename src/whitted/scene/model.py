@@ -30,6 +30,7 @@ SPHERE_TESTS = ("quadratic", "geometric")
 POLYGON_TESTS = ("crossing", "angle_sum")
 SOFT_SHADOWS = ("none", "sampled", "fake")
 TIR_RULES = ("mirror_ray", "merged")  # what the classic model spawns under total internal reflection
+RAY_EPSILONS = ("float32", "float64")  # the precision the spawn offset is scaled for (whitted.trace.optics)
 
 # The rules fields share (whitted.scene.rules: checked on every assignment).
 VECTOR = Rule("vector")
@@ -406,6 +407,11 @@ class RenderSettings(Validated):
     # beside the reflected ray); "merged", one reflected ray of weight coef_refl + coef_trans (the SPD's
     # rule 9: one ray there, as in Haines' tracer). The physical model traces one ray there under either.
     tir_rule: Literal["mirror_ray", "merged"] = checked(Rule("string", choices=TIR_RULES), "mirror_ray")
+    # where secondary rays and feelers start (whitted.trace.optics): (1 + max|q|) * 1500 machine
+    # epsilons off the surface, Mitsuba's rule, for "float32" (2^-24: its single-precision variants,
+    # the contract's, so that the comparison holds) or "float64" (2^-53: the double precision this
+    # tracer computes in; the SPD rules use it, see benchmarks/spd.py)
+    ray_epsilon: Literal["float32", "float64"] = checked(Rule("string", choices=RAY_EPSILONS), "float32")
 
     def what(self) -> str:
         return "[render]"

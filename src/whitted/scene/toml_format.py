@@ -287,7 +287,7 @@ TOP_LEVEL = ("render", "camera", "lights", "materials", "objects", "groups")
 RENDER_KEYS = (
     "model", "width", "height", "max_depth", "min_weight", "background",
     "ambient", "stage", "sphere_test", "polygon_test",
-    "soft_shadows", "shadow_samples", "transparent_shadows", "tir_rule",
+    "soft_shadows", "shadow_samples", "transparent_shadows", "tir_rule", "ray_epsilon",
 )
 CAMERA_KEYS = ("eye", "look_at", "up", "fov", "fov_axis")
 

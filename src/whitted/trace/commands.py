@@ -37,6 +37,9 @@ def add_scene_options(p: argparse.ArgumentParser, groups=SCENE_OPTION_GROUPS) ->
                        help="total internal reflection (classic model): the transmitted ray along the mirror "
                             "direction beside the reflected one (mirror_ray, the default), or one reflected ray "
                             "of weight coef_refl + coef_trans (merged, the SPD's rule)")
+        p.add_argument("--ray-epsilon", choices=("float32", "float64"),
+                       help="where secondary rays and feelers start: (1 + max|q|) x 1500 machine epsilons off "
+                            "the surface, of float32 (the default, Mitsuba's) or float64 (the SPD rules')")
     if "stage" in groups:
         p.add_argument("--stage", choices=("local", "shadows", "full"),
                        help="the lecture's versions: local only, with shadow feelers, full recursive")

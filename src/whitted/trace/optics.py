@@ -11,9 +11,25 @@ from whitted.vector import dot, max_component, normalize
 
 # Secondary rays start a little off the surface, as in Mitsuba (spawn_ray):
 # offset (1 + max|q|) * RAY_EPSILON along the normal; a feeler stops
-# SHADOW_EPSILON (relative) short of the light.
+# SHADOW_EPSILON (relative) short of the light.  Mitsuba's constants are 1500
+# and 15000 machine epsilons of the precision it computes in: 2^-24 in its
+# float32 variants (the ones the comparison runs, so the contract's default,
+# the setting ``ray_epsilon = "float32"``), 2^-53 in double precision
+# (``"float64"``: the arithmetic this tracer does, which the SPD rules use).
 RAY_EPSILON = 1500.0 * 2.0**-24
 SHADOW_EPSILON = 10.0 * RAY_EPSILON
+RAY_EPSILON_FLOAT64 = 1500.0 * 2.0**-53
+
+
+def ray_epsilon(precision: str = "float32") -> float:
+    """The relative spawn offset of the setting ``ray_epsilon`` (looked up
+    when called, so that a test may change the module's constant)."""
+    return RAY_EPSILON if precision == "float32" else RAY_EPSILON_FLOAT64
+
+
+def shadow_epsilon(precision: str = "float32") -> float:
+    """How far short of its light (relative) a feeler stops: ten spawn offsets."""
+    return SHADOW_EPSILON if precision == "float32" else 10.0 * RAY_EPSILON_FLOAT64
 
 
 def reflect(d: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -47,7 +63,9 @@ def fresnel_dielectric(cos_i: np.ndarray, eta: np.ndarray) -> np.ndarray:
     return np.where(sin2_t >= 1.0, 1.0, f)
 
 
-def offset_origin(q: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """A point just off the surface at q on the side the unit vector n points to."""
-    scale = (1.0 + max_component(np.abs(q))) * RAY_EPSILON
+def offset_origin(q: np.ndarray, n: np.ndarray, precision: str = "float32") -> np.ndarray:
+    """A point just off the surface at q on the side the unit vector n
+    points to: (1 + max |q|) times the spawn offset of ``precision`` (the
+    setting ``ray_epsilon``) along n."""
+    scale = (1.0 + max_component(np.abs(q))) * ray_epsilon(precision)
     return q + scale[:, None] * n

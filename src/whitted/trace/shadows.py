@@ -51,7 +51,7 @@ import numpy as np
 from whitted.accel.interface import Query
 from whitted.sampling.keys import uniforms
 from whitted.scene.model import DirectionalLight, Light
-from whitted.trace.optics import SHADOW_EPSILON, offset_origin
+from whitted.trace.optics import offset_origin, shadow_epsilon
 from whitted.stats import Stats
 from whitted.vector import norm
 
@@ -122,9 +122,10 @@ def feeler(ctx, light: Light, position, q: np.ndarray, n: np.ndarray) -> tuple[n
     normal n) toward the light point.  Returns the share of its light that
     gets through (1 reached, 0 blocked, between for fake soft shadows and
     transparent shadows) and the object that blocked it (-1: none)."""
-    origins = offset_origin(q, n)
+    precision = ctx.settings.ray_epsilon  # the spawn offset's precision (optics.ray_epsilon)
+    origins = offset_origin(q, n, precision)
     directions, dist = toward_light(light, position, origins)  # position: (3,) or one per q
-    t_max = dist * (1.0 - SHADOW_EPSILON)
+    t_max = dist * (1.0 - shadow_epsilon(precision))
     ctx.stats.rays["shadow"] += len(q)
     s = ctx.settings
     if s.transparent_shadows:  # first: it takes the place of the fake penumbra (module docstring)
@@ -157,7 +158,7 @@ def _fake_soft_feeler(ctx, light, origins, directions, t_max):
         sel = np.flatnonzero(hits.group[blocked] == g)
         if len(sel):
             edge[sel] = group.edge_distance(points[sel], directions[blocked][sel], hits.prim[blocked][sel])
-    dist_to_light = t_max[blocked] / (1.0 - SHADOW_EPSILON)
+    dist_to_light = t_max[blocked] / (1.0 - shadow_epsilon(ctx.settings.ray_epsilon))
     width = light.radius * t_b / np.maximum(dist_to_light - t_b, 1e-12)
     with np.errstate(invalid="ignore", divide="ignore"):
         passed[blocked] = 1.0 - np.minimum(1.0, np.where(width > 0, edge / width, np.inf))
@@ -189,6 +190,6 @@ def _transparent_feeler(ctx, origins, directions, t_max):
         live, t = live[keep], t[keep]
         # continue just beyond the surface
         q = o[live] + t[:, None] * directions[live]
-        o[live] = offset_origin(q, directions[live])
+        o[live] = offset_origin(q, directions[live], ctx.settings.ray_epsilon)
         remaining[live] -= norm(o[live] - (q - t[:, None] * directions[live]))
     return passed, blocker

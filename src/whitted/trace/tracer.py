@@ -204,7 +204,8 @@ def global_component(ctx: TraceContext, hit: HitPoints, depth: int, weight: np.n
         n_rows = hit.n[rows]
         leaves_by = n_rows if kind == "reflected" else np.where(tir[rows, None], n_rows, -n_rows)
         branch = REFLECTED if kind == "reflected" else TRANSMITTED
-        spawned.append((kind, rows, offset_origin(hit.q[rows], leaves_by), dirs[rows], coef[rows], path_weight[rows],
+        origins = offset_origin(hit.q[rows], leaves_by, ctx.settings.ray_epsilon)
+        spawned.append((kind, rows, origins, dirs[rows], coef[rows], path_weight[rows],
                         child_keys(keys_or_index(hit.keys, n)[rows], branch)))
 
     computed = np.zeros((n, 3))
