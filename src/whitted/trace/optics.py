@@ -15,7 +15,9 @@ from whitted.vector import dot, max_component, normalize
 # and 15000 machine epsilons of the precision it computes in: 2^-24 in its
 # float32 variants (the ones the comparison runs, so the contract's default,
 # the setting ``ray_epsilon = "float32"``), 2^-53 in double precision
-# (``"float64"``: the arithmetic this tracer does, which the SPD rules use).
+# (``"float64"``: the arithmetic this tracer does, which the SPD rules use;
+# then each hit point is first refined, :func:`refine_hit_points`, so that
+# its error is below that offset).
 RAY_EPSILON = 1500.0 * 2.0**-24
 SHADOW_EPSILON = 10.0 * RAY_EPSILON
 RAY_EPSILON_FLOAT64 = 1500.0 * 2.0**-53
@@ -69,3 +71,36 @@ def offset_origin(q: np.ndarray, n: np.ndarray, precision: str = "float32") -> n
     setting ``ray_epsilon``) along n."""
     scale = (1.0 + max_component(np.abs(q))) * ray_epsilon(precision)
     return q + scale[:, None] * n
+
+
+REFINE_STEP = 2.0**-20  # relative: how far before a hit point its second solve starts
+
+
+def refine_hit_points(groups, p: np.ndarray, d: np.ndarray, t: np.ndarray, group: np.ndarray, prim: np.ndarray,
+                      q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Hit points (and distances) solved again from just before them, for
+    ``ray_epsilon = "float64"``: its offset of 1500 machine epsilons
+    (relative) holds only if a hit point is that close to the surface.
+
+    A quadric's t comes from a quadratic whose constant term, |o - c|^2 -
+    r^2 for a sphere, cancels: its error is about 2^-53 |o - c|^2, and the
+    point's distance from the surface about 2^-53 |o - c|^2 / r -- for the
+    sphereflake's smallest balls seen from the eye, hundreds of epsilons of
+    the point's coordinates.  Solving the same primitive again from a point
+    of the same ray REFINE_STEP (relative) before the hit (or halfway to it)
+    leaves |o - c| about r: the refined point's error is a few epsilons.
+    The second solve meets the same point (no root of that primitive lies
+    between the ray's origin and its first hit), so only its rounding changes."""
+    q, t = q.copy(), t.copy()
+    back = np.minimum(0.5 * t, REFINE_STEP * (1.0 + max_component(np.abs(q))))
+    start = p + (t - back)[:, None] * d
+    for g, shapes in enumerate(groups):  # one call per kind of shape
+        sel = np.flatnonzero(group == g)
+        if len(sel) == 0:
+            continue
+        again = shapes.hit_distance(start[sel], d[sel], prim[sel])
+        ok = np.isfinite(again) & (again < 2.0 * back[sel])  # the same point, to within its error
+        rows = sel[ok]
+        q[rows] = start[rows] + again[ok][:, None] * d[rows]
+        t[rows] = t[rows] - back[rows] + again[ok]
+    return q, t

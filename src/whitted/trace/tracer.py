@@ -35,7 +35,7 @@ from whitted.sampling.keys import REFLECTED, TRANSMITTED, child_keys, keys_or_in
 from whitted.scene.model import Scene
 from whitted.stats import Stats
 from whitted.trace.models import shading_model
-from whitted.trace.optics import offset_origin, reflect, refract
+from whitted.trace.optics import offset_origin, reflect, refine_hit_points, refract
 from whitted.trace.recorder import NO_RECORDER, Recorder
 from whitted.trace.shading import local_color
 from whitted.vector import dot, max_component
@@ -101,10 +101,12 @@ def first_point_of_intersection(ctx: TraceContext, p: np.ndarray, d: np.ndarray,
         hits = ctx.intersector.first_hit(Query(p, d, stats=ctx.stats))
     rows = np.flatnonzero(hits.mask)
     t, d_hit = hits.t[rows], d[rows]
+    group, prim = hits.group[rows], hits.prim[rows]
     q = p[rows] + t[:, None] * d_hit
+    if ctx.settings.ray_epsilon == "float64":  # the offset it spawns with needs q to float64 precision
+        q, t = refine_hit_points(ctx.groups, p[rows], d_hit, t, group, prim, q)
     n_geom = np.empty_like(q)
     n_shade = np.empty_like(q)
-    group, prim = hits.group[rows], hits.prim[rows]
     for g, shapes in enumerate(ctx.groups):  # one call per kind of shape
         sel = np.flatnonzero(group == g)
         if len(sel) == len(q):  # every hit on this kind of shape: no gathering
