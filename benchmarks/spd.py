@@ -165,11 +165,11 @@ def comparable(counts: tuple[int, int, int, int], tir: int) -> tuple[int, int, i
     """Our counts as Haines' published figures count: his refracted counts
     include one refraction ray per node of total internal reflection (a ray
     his tracer set out to refract and found reflected). His text does not say
-    so; his numbers do, on both databases with glass: gears 200,006 refracted
-    + 7,575 such nodes = 207,581 against his 207,564 (0.008%), mount 354,662
-    + 96 = 354,758 against 354,769 (0.003%), where the rays as traced alone
-    are 3.6% and 0.03% short. The table prints the rays as traced, the TIR
-    nodes beside them, and the difference of the comparable counts."""
+    so; his numbers for gears do: 199,933 refracted + 7,605 such nodes =
+    207,538 against his 207,564 (0.013%), where the rays as traced alone are
+    3.7% short. (mount's glass balls have no such node: 354,770 against his
+    354,769.) The table prints the rays as traced, the TIR nodes beside them,
+    and the difference of the comparable counts."""
     eye, reflected, refracted, shadow = counts
     return eye, reflected, refracted + tir, shadow
 
