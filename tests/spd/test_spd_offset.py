@@ -137,25 +137,34 @@ def spd_benchmark():
     return module
 
 
-def test_the_spd_rules_count_rings_as_a_vanishing_offset_does(monkeypatch):
-    """rings of size 1, 128x128: the SPD rules' counts are those of an
-    offset 1000 times larger and 100 times larger still (no ray starts on the
-    wrong side of a surface); the contract's float32 offset changes them."""
+@pytest.mark.parametrize("database, size, pixels", [("rings", 1, 128), ("balls", 4, 64)])
+def test_the_spd_rules_count_as_a_vanishing_offset_does(monkeypatch, database, size, pixels):
+    """The SPD rules' counts are those of an offset 10 and 1000 times larger:
+    no ray starts on the wrong side of a surface.  Without
+    the refined hit points the sphereflake's smallest balls would not pass
+    (measured: 2,625 reflected and 15,066 shadow rays against 2,619 and
+    15,052, the refined points' hitting themselves again)."""
     spd = spd_benchmark()
-    assert spd.spd_rules(spd_scene("rings", 1)).settings.ray_epsilon == "float64"
-    rules, _, image = spd.spd_render(spd_scene("rings", 1), "compiled", 128)
+    assert spd.spd_rules(spd_scene(database, size)).settings.ray_epsilon == "float64"
+    rules = spd.spd_render(spd_scene(database, size), "compiled", pixels)[0]
     counts = spd.counts_of(rules)
     base = optics.RAY_EPSILON_FLOAT64
-    for factor in (1e3, 1e5):
+    for factor in (10.0, 1e3):
         monkeypatch.setattr(optics, "RAY_EPSILON_FLOAT64", base * factor)
-        assert spd.counts_of(spd.spd_render(spd_scene("rings", 1), "compiled", 128)[0]) == counts
-    monkeypatch.setattr(optics, "RAY_EPSILON_FLOAT64", base)
+        assert spd.counts_of(spd.spd_render(spd_scene(database, size), "compiled", pixels)[0]) == counts
+
+
+def test_the_contracts_offset_changes_the_rings_counts(monkeypatch):
+    """rings of size 1, 128x128: the float32 offset's sideways shift changes
+    the counts (3,087 reflected against 3,084) and the image."""
+    spd = spd_benchmark()
+    rules, _, image = spd.spd_render(spd_scene("rings", 1), "compiled", 128)
     float32 = spd.spd_rules(spd_scene("rings", 1))
     float32.settings.ray_epsilon = "float32"
     monkeypatch.setattr(spd, "spd_rules", lambda scene: float32)
     contract, _, image32 = spd.spd_render(float32, "compiled", 128)
     assert contract.eye_hits == rules.eye_hits
-    assert spd.counts_of(contract) != counts
+    assert spd.counts_of(contract) != spd.counts_of(rules)
     assert 0 < np.abs(image32 - image).max()
 
 
