@@ -168,7 +168,7 @@ def test_the_contracts_offset_changes_the_rings_counts(monkeypatch):
     assert 0 < np.abs(image32 - image).max()
 
 
-def test_a_bad_choice_is_one_line_naming_the_field(tmp_path):
+def test_a_bad_choice_is_one_line_naming_the_field():
     with pytest.raises(InputError) as error:
         RenderSettings().ray_epsilon = "float16"
     assert "ray_epsilon" in str(error.value) and "\n" not in str(error.value)
@@ -177,30 +177,4 @@ def test_a_bad_choice_is_one_line_naming_the_field(tmp_path):
         with_overrides(scene, lambda name: "--" + name.replace("_", "-"), ray_epsilon="exact")
     assert "--ray-epsilon" in str(error.value) and "\n" not in str(error.value)
     assert with_overrides(scene, ray_epsilon="float64").settings.ray_epsilon == "float64"
-    path = tmp_path / "mirror.toml"
-    path.write_text('[render]\nray_epsilon = "double"\n\n[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\n')
-    from whitted.scene.load import load_scene
-
-    with pytest.raises(InputError) as error:
-        load_scene(path)
-    message = str(error.value)
-    assert "mirror.toml" in message and "ray_epsilon" in message and "\n" not in message
-
-
-def test_the_command_line_takes_the_setting(tmp_path):
-    from whitted.cli import main
-
-    path = tmp_path / "scene.toml"
-    path.write_text(
-        '[render]\nmodel = "classic"\nwidth = 8\nheight = 8\nmax_depth = 2\nambient = [0.3, 0.3, 0.3]\n\n'
-        '[camera]\neye = [2.0, 3.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov = 40\n\n'
-        '[materials.shiny]\ncolor = [0.9, 0.8, 0.7]\nka = 0.5\ncoef_refl = 0.4\n\n'
-        '[[objects]]\ntype = "sphere"\nmaterial = "shiny"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\n')
-    out = tmp_path / "scene.npy"
-    assert main(["render", str(path), "--ray-epsilon", "float64", "-o", str(out)]) == 0
-    finer = np.load(out)
-    assert main(["render", str(path), "-o", str(out)]) == 0
-    np.testing.assert_allclose(finer, np.load(out), rtol=1e-6, atol=1e-9)  # a lone ball: no grazing neighbour
-    with pytest.raises(SystemExit) as exit_:
-        main(["render", str(path), "--ray-epsilon", "exact", "-o", str(out)])
-    assert exit_.value.code == 2
+    # in a scene file and on the command line: tests/spd/test_spd_rules.py, with tir_rule

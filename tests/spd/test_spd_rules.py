@@ -7,6 +7,9 @@ reflection ray of weight coef_refl + coef_trans, as the SPD README's rule 9
 asks.  One ray through a glass cube, traced by hand: it enters the top face at
 45 degrees (refracted to 28.1 degrees, ior 1.5) and meets the side x = 1 at
 61.9 degrees from its normal, beyond the critical angle of 41.8.
+
+The scene-file and command-line tests also take the SPD rules' other setting,
+``ray_epsilon`` (its own tests: ``test_spd_offset.py``).
 """
 
 from __future__ import annotations
@@ -98,18 +101,20 @@ def test_a_bad_rule_is_one_line_naming_the_field():
     assert "--tir-rule" in str(error.value) and "\n" not in str(error.value)
 
 
-def test_a_bad_rule_in_a_scene_file_names_the_file(tmp_path):
+@pytest.mark.parametrize("key, bad", [("tir_rule", "one"), ("ray_epsilon", "double")])  # the SPD rules' settings
+def test_a_bad_rule_in_a_scene_file_names_the_file(tmp_path, key, bad):
     path = tmp_path / "cube.toml"
-    path.write_text('[render]\ntir_rule = "one"\n\n[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\n')
+    path.write_text(f'[render]\n{key} = "{bad}"\n\n[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\n')
     from whitted.scene.load import load_scene
 
     with pytest.raises(InputError) as error:
         load_scene(path)
     message = str(error.value)
-    assert "cube.toml" in message and "tir_rule" in message and "\n" not in message
+    assert "cube.toml" in message and key in message and "\n" not in message
 
 
-def test_the_command_line_takes_the_rule(tmp_path, capsys):
+@pytest.mark.parametrize("option, value, bad", [("--tir-rule", "merged", "one"), ("--ray-epsilon", "float64", "exact")])
+def test_the_command_line_takes_the_rule(tmp_path, capsys, option, value, bad):
     from whitted.cli import main
 
     path = tmp_path / "cube.toml"
@@ -120,12 +125,12 @@ def test_the_command_line_takes_the_rule(tmp_path, capsys):
         '[materials.glass]\ncolor = [0.9, 0.8, 0.7]\nka = 0.5\ncoef_refl = 0.1\ncoef_trans = 0.8\nior = 1.5\n\n'
         '[[objects]]\ntype = "box"\nmaterial = "glass"\nmin = [-1.0, -1.0, -1.0]\nmax = [1.0, 1.0, 1.0]\n')
     out = tmp_path / "cube.npy"
-    assert main(["render", str(path), "--tir-rule", "merged", "-o", str(out)]) == 0
+    assert main(["render", str(path), option, value, "-o", str(out)]) == 0
     merged = np.load(out)
     assert main(["render", str(path), "-o", str(out)]) == 0
-    np.testing.assert_allclose(merged, np.load(out), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(merged, np.load(out), rtol=1e-12, atol=1e-15)  # the same colours, to rounding
     with pytest.raises(SystemExit) as exit_:
-        main(["render", str(path), "--tir-rule", "one", "-o", str(out)])
+        main(["render", str(path), option, bad, "-o", str(out)])
     assert exit_.value.code == 2
 
 
