@@ -24,7 +24,7 @@ PLANTED = {
         {"SphereGroup.normals": 2, "three_spheres": 0, "tilted_camera": 0, "geometric_test": 0, "inside_sphere": 0},
         ("SphereGroup.normals", {"spheres of any radius"})),
     "missing epsilon": (
-        "shadows_recursion", ("whitted/trace/shadows.py", "    origins = offset_origin(q, n)\n", "    origins = q\n"),
+        "shadows_recursion", ("whitted/trace/shadows.py", "    origins = offset_origin(q, n, precision)\n", "    origins = q\n"),
         # global_component calls the student's own feeler (no sandbox holds a reference body of a graded function)
         {"feeler": 3, "global_component": 5, "shadows": 0, "mirrors": 0, "glass": 0, "whitted_1980_small": 0},
         ("feeler", {"points in light", "directional light", "blockers beyond the light"})),
