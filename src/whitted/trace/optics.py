@@ -85,8 +85,8 @@ def refine_hit_points(groups, p: np.ndarray, d: np.ndarray, t: np.ndarray, group
     A quadric's t comes from a quadratic whose constant term, |o - c|^2 -
     r^2 for a sphere, cancels: its error is about 2^-53 |o - c|^2, and the
     point's distance from the surface about 2^-53 |o - c|^2 / r -- for the
-    sphereflake's smallest balls seen from the eye, hundreds of epsilons of
-    the point's coordinates.  Solving the same primitive again from a point
+    sphereflake's smallest balls seen from the eye, some 25,000 epsilons of
+    the point's coordinates (measured median).  Solving the same primitive again from a point
     of the same ray REFINE_STEP (relative) before the hit (or halfway to it)
     leaves |o - c| about r: the refined point's error is a few epsilons.
     The second solve meets the same point (no root of that primitive lies
