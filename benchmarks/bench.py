@@ -286,7 +286,7 @@ def section_engine(args) -> None:
     path = _spd("balls_s2.nff")
     if path is not None:
         scene = load(path, width=512, height=512, max_depth=4)
-        _, cold, _ = _render_with(scene, "compiled", None, 2)  # starts the forkserver, which loads the kernels
+        _render_with(scene, "compiled", None, 2)  # warm: the workers (kept from the renders above) get this scene
         one, threaded, two = [], [], []
         for _ in range(3):  # interleaved, the best of each: the machine's load changes as it goes
             one.append(_render_with(scene, "compiled", None, 1, threads=1)[1])
@@ -295,7 +295,7 @@ def section_engine(args) -> None:
         one, threaded, two = min(one), min(threaded), min(two)
         print(f"\n--workers on balls_s2 512x512 (compiled engine, best of 3): 1 worker on one core {one:.2f} s, "
               f"2 workers {two:.2f} s: {one / two:.2f}x; 1 worker with the walk on {cores} threads {threaded:.2f} s: "
-              f"{threaded / two:.2f}x (the first 2-worker render, starting the worker server: {cold:.2f} s)")
+              f"{threaded / two:.2f}x")
 
 
 SECTIONS = {"scenes": section_scenes, "aa": section_aa, "min_weight": section_min_weight, "engine": section_engine}

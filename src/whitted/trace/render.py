@@ -35,7 +35,7 @@ from whitted.stats import Stats
 from whitted.trace.tracer import TraceContext, trace_eye_rays
 
 RAYS_PER_BUNDLE = 1 << 15  # fewer rays than this are traced in this process, whatever --workers says
-BUNDLES_PER_WORKER = 8  # with several workers: this many bundles each, so none waits long for the last,
+BUNDLES_PER_WORKER = 4  # with several workers: this many bundles each, so none waits long for the last,
 MIN_BUNDLE = 1024  # of at least this many rays (a bundle's fixed cost: a few dozen numpy calls per level)
 # what the worker server imports once, so that every worker forked from it starts with it: the main
 # module (the default's), the tracer, and the compiled kernels (loaded last: see accel/engine/warm.py)
