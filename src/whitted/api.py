@@ -132,11 +132,19 @@ def antialiasing(aa, seed: int = 0):
     return parse_aa(aa, seed)
 
 
-def check_workers(workers, option: str = "workers") -> int:
+# workers=None: every core for a render of at least this many eye rays, one process below: the
+# workers' start (about a second on two cores: the worker server imports the tracer and loads the
+# kernels, beside the render) costs more than they save on a smaller one (README, "Speed")
+AUTO_WORKERS_RAYS = 1 << 20
+
+
+def check_workers(workers, option: str = "workers", eye_rays: int | None = None) -> int:
+    """The number of worker processes: ``workers`` checked, or for None every core
+    (one where ``eye_rays`` is fewer than AUTO_WORKERS_RAYS)."""
     from whitted.trace.render import default_workers
 
     if workers is None:
-        return default_workers()
+        return default_workers() if eye_rays is None or eye_rays >= AUTO_WORKERS_RAYS else 1
     if not isinstance(workers, (int, np.integer)) or workers < 1:
         raise InputError(f"{option} must be 1 or more, got {workers}")
     return int(workers)
@@ -155,7 +163,9 @@ class RenderJob:
                  stats: bool = False, progress: bool = False, option=lambda name: name, **settings):
         self.aa = antialiasing(aa, 0 if seed is None else seed)
         self.scene = with_overrides(scene, option, seed=seed, **settings)
-        self.workers = check_workers(workers, option("workers"))
+        s = self.scene.settings
+        eye_rays = s.width * s.height * (self.aa.k ** 2 if self.aa.kind == "supersample" else 1)
+        self.workers = check_workers(workers, option("workers"), eye_rays)
         self.compare_feelers = stats
         self.progress = progress
 
@@ -186,7 +196,7 @@ def render(scene: Scene, *, aa: str = "none", seed: int | None = None, workers: 
     ``transparent_shadows``, ``tir_rule`` ("mirror_ray", "merged"), ``ray_epsilon``
     ("float32", "float64": the spawn offset's precision); ``aa`` ("none", "supersample:K[:jitter]",
     "corners", "adaptive[:THRESHOLD[:DEPTH]]"), ``seed``, ``workers`` (1 by
-    default here; None: every core), ``stats`` (also count what closest-hit
+    default here; None: every core, for a render of 2^20 eye rays or more, else one), ``stats`` (also count what closest-hit
     feelers would cost).  The scene itself is not changed.  ``img.stats``
     holds the figures ``--stats`` prints; ``img.info`` the settings, rays per
     pixel and seconds."""

@@ -60,3 +60,25 @@ def test_a_dead_worker_does_not_break_the_next_render(bundles):
         pool.submit(os._exit, 3).result()  # a worker dies (as one killed by the system would)
     assert render(scene, workers=2).tobytes() == expected  # new workers
     assert r.worker_pool(2) is not pool
+
+
+def test_while_new_workers_start_this_process_traces_the_last_bundles(bundles, monkeypatch):
+    scene = small("whitted_1980.toml")
+    expected = render(scene, workers=1).tobytes()
+    if r._pool is not None:  # new workers for this render
+        r._pool[2].shutdown(wait=True)
+        monkeypatch.setattr(r, "_pool", None)
+    here = []
+    real = r._trace_bundle
+
+    def traced_here(ctx, origins, directions, keys):
+        here.append(len(origins))
+        return real(ctx, origins, directions, keys)
+
+    monkeypatch.setattr(r, "_trace_bundle", traced_here)  # this process only: the workers import their own
+    assert render(scene, workers=2).tobytes() == expected
+    assert here  # the workers took a while to start: this process traced bundles meanwhile
+    assert sum(here) < 48 * 48  # ... but not all: the workers took the rest
+    here.clear()
+    assert render(scene, workers=2).tobytes() == expected
+    assert not here  # the workers are ready: they trace everything

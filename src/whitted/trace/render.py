@@ -17,6 +17,7 @@ import os
 import pickle
 import shutil
 import tempfile
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -43,7 +44,7 @@ WORKER_PRELOAD = ["__main__", "whitted.trace.render", "whitted.accel.engine.warm
 
 INLINE_SCENE_BYTES = 1 << 20  # a prepared scene up to this size travels with each bundle, a bigger one in a file
 _worker_ctx: tuple | None = None  # (render token, prepared scene), in a worker process
-_pool: tuple[int, int, ProcessPoolExecutor] | None = None  # (pid, workers, pool) of the process that renders
+_pool: tuple | None = None  # (pid, workers, pool, the thread starting it) of the process that renders
 _renders = 0  # renders with workers so far in this process: the scenes' tokens
 
 
@@ -96,7 +97,8 @@ def worker_pool(workers: int) -> ProcessPoolExecutor:
     """This process's worker processes, kept from one render to the next: a
     second render (a notebook's, a benchmark's, the lectures') finds them
     started, their tracer imported and their memory grown.  Made again when
-    the number of workers changes or a worker died."""
+    the number of workers changes or a worker died; new workers start in a
+    thread (:func:`workers_starting`), so the caller goes on meanwhile."""
     global _pool
     if _pool is not None and _pool[:2] == (os.getpid(), workers):
         return _pool[2]
@@ -104,8 +106,25 @@ def worker_pool(workers: int) -> ProcessPoolExecutor:
         _pool[2].shutdown(wait=False, cancel_futures=True)
     pool = ProcessPoolExecutor(workers, mp_context=worker_context(), initializer=_init_worker,
                                initargs=(max(1, default_workers() // workers),))
-    _pool = (os.getpid(), workers, pool)  # a forked child makes its own
+    starter = threading.Thread(target=_start_workers, args=(pool, workers), name="whitted-workers", daemon=True)
+    starter.start()
+    _pool = (os.getpid(), workers, pool, starter)  # a forked child makes its own
     return pool
+
+
+def _start_workers(pool: ProcessPoolExecutor, workers: int) -> None:
+    """Start the pool's processes, one per submit: the first waits for the worker
+    server (its imports and kernels, about a second), which forks them."""
+    try:
+        for future in [pool.submit(int) for _ in range(workers)]:
+            future.result()
+    except Exception:  # noqa: BLE001 -- a broken pool: the render's own submit says so
+        pass
+
+
+def workers_starting() -> bool:
+    """Are the kept workers still starting (see :func:`worker_pool`)?"""
+    return _pool is not None and _pool[0] == os.getpid() and _pool[3].is_alive()
 
 
 @contextmanager
@@ -129,18 +148,24 @@ def scene_for_workers(ctx: TraceContext):
 
 def _in_workers(ctx: TraceContext, workers: int, bundles: list[tuple[int, int]], origins: np.ndarray,
                 directions: np.ndarray, keys: np.ndarray):
-    """Trace the bundles in the worker processes: yields ((a, b), (colours, counts)) as they finish."""
+    """Trace the bundles in the worker processes: yields ((a, b), (colours, counts)) as they finish
+    (counts None for a bundle this process traced itself, into ``ctx.stats``)."""
     global _pool, _renders
     _renders += 1
     token = (os.getpid(), _renders)  # the workers keep the prepared scene of this render, by its token
     futures: dict = {}
     with scene_for_workers(ctx) as scene:
         try:
+            pool = worker_pool(workers)
+            rest = list(bundles)
+            while rest and workers_starting():  # meanwhile this process traces the last bundles itself
+                a, b = rest.pop()
+                yield (a, b), (_trace_bundle(ctx, origins[a:b], directions[a:b], keys[a:b]), None)
             for attempt in (1, 2):
                 pool = worker_pool(workers)
                 try:
                     futures = {pool.submit(_worker_bundle, token, scene, origins[a:b], directions[a:b],
-                                           keys[a:b]): (a, b) for a, b in bundles}
+                                           keys[a:b]): (a, b) for a, b in rest}
                     break
                 except BrokenProcessPool:  # a worker of an earlier render died: new workers, once
                     _pool = None
@@ -182,7 +207,8 @@ def trace_rays(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray, p
     if workers > 1:
         for (a, b), (colours, stats) in _in_workers(ctx, workers, bundles, origins, directions, keys):
             out[a:b] = colours
-            ctx.stats.merge(stats)
+            if stats is not None:
+                ctx.stats.merge(stats)
             if bar is not None:
                 bar.update(b - a)
     else:
@@ -208,7 +234,7 @@ def render_samples(scene: Scene, aa: Antialiasing | None = None, stats: Stats | 
     radiance of each of its rays."""
     s = scene.settings
     if workers > 1 and s.width * s.height > RAYS_PER_BUNDLE:  # more than one bundle: the workers will be used
-        worker_context()  # the worker server gets ready while this process prepares the scene
+        worker_pool(workers)  # they start while this process prepares the scene
     ctx = TraceContext(scene, stats)
 
     def trace(film_xy: np.ndarray) -> np.ndarray:
