@@ -234,9 +234,13 @@ def section_engine(args) -> None:
     print(header)
     print("-" * len(header))
     cases = engine_cases()
-    if cores > 1:  # start the worker server (it loads the kernels) before anything is timed
+    if cores > 1:  # start the workers (their server loads the kernels) before anything is timed
+        from whitted.trace.render import workers_starting
+
         _render_with(load(ROOT / "reference_scenes" / "mesh_torus.toml", width=256, height=256), "compiled", None,
                      cores)  # more rays than one bundle: the workers are used
+        while workers_starting():  # this process may have traced it all while they started
+            time.sleep(0.05)
     for label, scene, aa in cases:
         _render_with(scene, "compiled", aa)  # warm: the kernels' compile or cache load, the BVH build
         stats, seconds, pattern = _render_with(scene, "compiled", aa)
