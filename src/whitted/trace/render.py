@@ -154,6 +154,7 @@ def _in_workers(ctx: TraceContext, workers: int, bundles: list[tuple[int, int]],
     _renders += 1
     token = (os.getpid(), _renders)  # the workers keep the prepared scene of this render, by its token
     futures: dict = {}
+    pool = None
     with scene_for_workers(ctx) as scene:
         try:
             pool = worker_pool(workers)
@@ -179,7 +180,7 @@ def _in_workers(ctx: TraceContext, workers: int, bundles: list[tuple[int, int]],
         except BaseException as exc:  # a bundle's error, or Ctrl-C: the bundles not started are dropped
             for future in futures:
                 future.cancel()
-            if not isinstance(exc, Exception):  # interrupted: the running bundles are stopped too
+            if not isinstance(exc, Exception) and pool is not None:  # interrupted: the running bundles stop too
                 _pool = None
                 pool.shutdown(wait=False, cancel_futures=True)
             raise
