@@ -67,7 +67,7 @@ def test_while_new_workers_start_this_process_traces_the_last_bundles(bundles, m
     expected = render(scene, workers=1).tobytes()
     if r._pool is not None:  # new workers for this render
         r._pool[2].shutdown(wait=True)
-        monkeypatch.setattr(r, "_pool", None)
+        r._pool = None
     here = []
     real = r._trace_bundle
 

@@ -168,7 +168,8 @@ def _in_workers(ctx: TraceContext, workers: int, bundles: list[tuple[int, int]],
                     futures = {pool.submit(_worker_bundle, token, scene, origins[a:b], directions[a:b],
                                            keys[a:b]): (a, b) for a, b in rest}
                     break
-                except BrokenProcessPool:  # a worker of an earlier render died: new workers, once
+                except (BrokenProcessPool, RuntimeError):  # a worker of an earlier render died, or the
+                    # pool was shut down: new workers, once
                     _pool = None
                     if attempt == 2:
                         raise
