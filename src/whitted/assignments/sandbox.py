@@ -290,6 +290,7 @@ class Sandbox:
             while True:
                 exited = proc.poll() is not None
                 now = time.monotonic()
+                finished_now = []  # the items whose answers this look found
                 for k, item in enumerate(batch):
                     iid = item["id"]
                     if iid in results:
@@ -299,6 +300,7 @@ class Sandbox:
                         current = iid
                     if iid in started and exists_untrusted(self.out_fd, f"{iid}/status.json"):
                         results[iid] = self._collect(iid, now - started[iid], files)
+                        finished_now.append(iid)
                         if budget is not None:
                             budget.left -= now - started[iid]
                         last_done = now
@@ -315,9 +317,11 @@ class Sandbox:
                         if budget is not None:
                             budget.left = 0.0
                         return current
-                problem = watcher.check(now) or (pipe.over and (
-                    f"wrote more than {pipe.cap // 1024} KB to its standard output or error (file descriptors 1 "
-                    "and 2, e.g. os.write); the test process was stopped"))
+                problem = watcher.check(now)
+                flooded = not problem and pipe.over
+                if flooded:
+                    problem = (f"wrote more than {pipe.cap // 1024} KB to its standard output or error (file "
+                               "descriptors 1 and 2, e.g. os.write); the test process was stopped")
                 if now > deadline:
                     problem = "timed out: the test process did not finish in time"
                     if budget is not None:
@@ -325,8 +329,14 @@ class Sandbox:
                 if problem:  # the item running (or next) fails with it; the child is gone
                     kill()
                     stuck = current or next((it["id"] for it in batch if it["id"] not in results), None)
+                    if flooded and finished_now:
+                        # the output was written before the last answer this look found: a child cannot
+                        # finish an item while its output waits in the pipe, so it is that item's (not
+                        # the next one's, whatever its answer says)
+                        stuck = finished_now[-1]
                     if stuck is not None:
-                        results[stuck] = ItemResult(stuck, problem=problem, seconds=now - started.get(stuck, now))
+                        took = results[stuck].seconds if stuck in results else now - started.get(stuck, now)
+                        results[stuck] = ItemResult(stuck, problem=problem, seconds=took)
                     return stuck
                 if all(it["id"] in results for it in batch) and last_done is not None and now - last_done > EXIT_GRACE:
                     kill()  # every answer is in, but something of the child lingers
