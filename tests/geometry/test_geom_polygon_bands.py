@@ -11,7 +11,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from whitted import kernels
@@ -66,7 +66,7 @@ def test_bands_list_every_straddling_edge_and_the_count_is_the_same(seed, k, tee
         b = int(band_of(py, lo, scale, float(block[0])))
         assert set(straddling) <= set(block[block[1 + b]: block[2 + b]].tolist())
     expected = inside_crossing(points, np.broadcast_to(poly, (len(points), k, 2)))
-    assert 0 < expected.sum() < len(points)
+    assume(0 < expected.sum() < len(points))  # a polygon the grid rounded flat has no inside to compare
     got = inside_crossing_bands(points, np.zeros(len(points), dtype=np.int64), poly[None], np.array([k]),
                                 np.array([0]), np.array([bands_v]), block)
     np.testing.assert_array_equal(got, expected)
