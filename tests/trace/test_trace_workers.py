@@ -66,7 +66,7 @@ def test_while_new_workers_start_this_process_traces_the_last_bundles(bundles, m
     scene = small("whitted_1980.toml")
     expected = render(scene, workers=1).tobytes()
     if r._pool is not None:  # new workers for this render
-        r._pool[2].shutdown(wait=True)
+        r._pool.pool.shutdown(wait=True)
         r._pool = None
     here = []
     real = r._trace_bundle

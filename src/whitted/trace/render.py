@@ -19,10 +19,11 @@ import shutil
 import tempfile
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor, as_completed, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -42,9 +43,18 @@ MIN_BUNDLE = 1024  # of at least this many rays (a bundle's fixed cost: a few do
 # module (the default's), the tracer, and the compiled kernels (loaded last: see accel/engine/warm.py)
 WORKER_PRELOAD = ["__main__", "whitted.trace.render", "whitted.accel.engine.warm"]
 
+class KeptPool(NamedTuple):
+    """The kept workers (:func:`worker_pool`): made by process ``pid`` (a forked child makes its own)."""
+
+    pid: int
+    workers: int
+    pool: ProcessPoolExecutor
+    starter: threading.Thread  # starts the processes (alive until they are up)
+
+
 INLINE_SCENE_BYTES = 1 << 20  # a prepared scene up to this size travels with each bundle, a bigger one in a file
 _worker_ctx: tuple | None = None  # (render token, prepared scene), in a worker process
-_pool: tuple | None = None  # (pid, workers, pool, the thread starting it) of the process that renders
+_pool: KeptPool | None = None  # the workers of the process that renders
 _renders = 0  # renders with workers so far in this process: the scenes' tokens
 
 
@@ -100,15 +110,15 @@ def worker_pool(workers: int) -> ProcessPoolExecutor:
     the number of workers changes or a worker died; new workers start in a
     thread (:func:`workers_starting`), so the caller goes on meanwhile."""
     global _pool
-    if _pool is not None and _pool[:2] == (os.getpid(), workers):
-        return _pool[2]
-    if _pool is not None and _pool[0] == os.getpid():
-        _pool[2].shutdown(wait=False, cancel_futures=True)
+    if _pool is not None and (_pool.pid, _pool.workers) == (os.getpid(), workers):
+        return _pool.pool
+    if _pool is not None and _pool.pid == os.getpid():
+        _pool.pool.shutdown(wait=False, cancel_futures=True)
     pool = ProcessPoolExecutor(workers, mp_context=worker_context(), initializer=_init_worker,
                                initargs=(max(1, default_workers() // workers),))
     starter = threading.Thread(target=_start_workers, args=(pool, workers), name="whitted-workers", daemon=True)
     starter.start()
-    _pool = (os.getpid(), workers, pool, starter)  # a forked child makes its own
+    _pool = KeptPool(os.getpid(), workers, pool, starter)
     return pool
 
 
@@ -116,15 +126,14 @@ def _start_workers(pool: ProcessPoolExecutor, workers: int) -> None:
     """Start the pool's processes, one per submit: the first waits for the worker
     server (its imports and kernels, about a second), which forks them."""
     try:
-        for future in [pool.submit(int) for _ in range(workers)]:
-            future.result()
+        wait([pool.submit(int) for _ in range(workers)])  # one no-op task per process
     except Exception:  # noqa: BLE001 -- a broken pool: the render's own submit says so
         pass
 
 
 def workers_starting() -> bool:
     """Are the kept workers still starting (see :func:`worker_pool`)?"""
-    return _pool is not None and _pool[0] == os.getpid() and _pool[3].is_alive()
+    return _pool is not None and _pool.pid == os.getpid() and _pool.starter.is_alive()
 
 
 @contextmanager
