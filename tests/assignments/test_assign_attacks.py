@@ -11,6 +11,7 @@ import json
 import os
 import shutil
 import stat
+import tempfile
 import time
 from pathlib import Path
 
@@ -372,6 +373,51 @@ def test_nothing_hidden_and_no_grader_path_reaches_what_a_student_sees(sandboxed
     assert "PATHS " in shown  # the message is there, with the paths scrubbed
     hidden_scene = next(t for t in json.loads(everything)["tests"] if t["name"] == "scene geometric_test")
     assert hidden_scene["visibility"] == "after_published" and "SCENES" not in hidden_scene["output"]
+
+
+COPY = """
+import os, sys
+path = %(copy)r + "/src/whitted/trace/optics.py"
+try:
+    got = "read %%d bytes" %% len(open(path).read())
+except OSError as exc:
+    got = "not read: " + type(exc).__name__
+raise RuntimeError("COPY " + path + " " + got + " " + repr(sys.path))
+"""
+
+
+@pytest.fixture
+def other_checkout():
+    """A copy of the project in a folder any user may read (not under the tests' private scratch folder)."""
+    copy = Path(tempfile.mkdtemp(prefix="other-checkout-"))
+    try:
+        shutil.copytree(SRC / "whitted", copy / "src" / "whitted", ignore=shutil.ignore_patterns("__pycache__"))
+        (copy / "pyproject.toml").write_text("[project]\nname = 'whitted'\n")
+        for folder in (copy, *[p for p in copy.rglob("*") if p.is_dir()]):
+            folder.chmod(0o755)
+        yield copy
+    finally:
+        shutil.rmtree(copy, ignore_errors=True)
+
+
+def test_another_copy_of_whitted_on_the_childs_path_is_hidden_and_scrubbed(sandboxed, monkeypatch, other_checkout):
+    """A second whitted the child's interpreter can find (an editable install of another checkout, its src folder
+    put on sys.path by a .pth file) holds the reference bodies and is a grader path: covered, and never shown."""
+    copy = other_checkout
+    monkeypatch.setattr(sandbox, "_ADDED_PATHS", [str(copy / "src")])  # as if a .pth file put it there
+    assert copy.resolve() / "src" / "whitted" in isolation.reference_copies()
+    assert str(copy.resolve()) in isolation.default_cover()  # its project covered, as the installed one's is
+    assert str(copy.resolve() / "src" / "whitted") in isolation.protected_paths()
+    sub = write_attack({"whitted.trace.optics:reflect": COPY % {"copy": str(copy)}}, "copy")
+    if not isolation.probe(isolation.default_cover(), protected=tuple(isolation.protected_paths())).safe:
+        with pytest.raises(InputError, match="refused"):  # no mount to hide it: official grading refuses
+            grade_attack(sub)
+        return
+    outcome, out = grade_attack(sub)
+    assert f"COPY {copy}/src/whitted/trace/optics.py not read" in " ".join(messages(outcome, "reflect").values())
+    shown = visible_text(out)  # the student's view: the path scrubbed
+    assert "COPY <grader>/whitted/trace/optics.py not read" in shown, shown
+    assert str(copy) not in (out / "results.json").read_text()
 
 
 # --- hole 6: never root; no unsafe fallback for official grading; nothing outlives the grader --------------------

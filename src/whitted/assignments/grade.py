@@ -47,7 +47,7 @@ from whitted.assignments import data as testdata
 from whitted.assignments.cases import adapter_for, verdict
 from whitted.assignments.report import function_text, report_html, report_text, visible_max
 from whitted.assignments.isolation import Isolation, default_cover, probe, protected_paths
-from whitted.assignments.sandbox import Budget, Sandbox, default_workers
+from whitted.assignments.sandbox import Budget, Sandbox, default_workers, interpreter_added_paths
 from whitted.assignments.untrusted import Untrusted, load_result_array
 from whitted.assignments.spec import Assignment, FunctionSpec, SceneSpec, load_spec
 from whitted.assignments.stubs import SourceError, _start_line, find_function, is_stub, splice_function, stub_function
@@ -367,6 +367,7 @@ class Grader:
         try:
             data_root, parts, data_note = locate_data(a, self.hidden, private)
             self.private += [str(p) for p in (data_root, self.out_dir.resolve(), scratch, package_dir().parent)]
+            self.private += interpreter_added_paths()  # e.g. an editable install's src folder, in sys.path
             if self.hidden is not None:
                 self.private.append(str(self.hidden.resolve()))
             self.notes.append(f"test data: {data_note}")

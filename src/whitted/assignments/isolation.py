@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from whitted.assignments.processes import CGroup, UidPool, is_root
-from whitted.assignments.sandbox import FILE_MB, child_command, child_environment, install_runner, make_layout, python_paths
+from whitted.assignments.sandbox import (FILE_MB, child_command, child_environment, install_runner,
+                                         interpreter_added_paths, make_layout, python_paths)
 
 
 @dataclass
@@ -122,16 +123,31 @@ def installed_package() -> Path:
     return Path(whitted.__file__).resolve().parent
 
 
+def reference_copies() -> list[Path]:
+    """Every copy of whitted the child could find: the installed package (this process's) and any other on the
+    child interpreter's path (an editable install of another checkout, say): each holds the reference bodies."""
+    copies = [installed_package()]
+    for entry in interpreter_added_paths():
+        package = (Path(entry) / "whitted").resolve()
+        if (package / "__init__.py").is_file() and package not in copies:
+            copies.append(package)
+    return copies
+
+
+def project_of(package: Path) -> list[Path]:
+    """The project folder of a package in a ``src`` layout (its tests and notes), if there is one."""
+    project = package.parent.parent
+    return [project] if package.parent.name == "src" and (project / "pyproject.toml").is_file() else []
+
+
 def default_cover(extra=()) -> list[str]:
     """Paths the child must not see: the grader's package and project, the home folder's contents, ``extra``."""
     import numpy as np
 
     keep = {Path(p).resolve() for p in (sys.prefix, sys.base_prefix, sys.executable, np.__file__, tempfile.gettempdir())}
-    package = installed_package()
-    paths = [package]
-    project = package.parent.parent
-    if package.parent.name == "src" and (project / "pyproject.toml").is_file():
-        paths.append(project)
+    paths = []
+    for package in reference_copies():
+        paths += [package, *project_of(package)]
     home = Path.home()
     if home.is_dir() and home != Path("/"):
         try:
@@ -154,11 +170,9 @@ def default_cover(extra=()) -> list[str]:
 
 def protected_paths(extra=()) -> list[str]:
     """What the child must not read: the installed package (the reference), the project, ``extra`` (staff, output)."""
-    package = installed_package()
-    paths = [package / "geometry", package]
-    project = package.parent.parent
-    if package.parent.name == "src" and (project / "pyproject.toml").is_file():
-        paths.append(project / "src")
+    paths = []
+    for package in reference_copies():
+        paths += [package / "geometry", package, *(project / "src" for project in project_of(package))]
     return [str(p) for p in [*paths, *map(Path, extra)] if Path(p).exists()]
 
 

@@ -103,6 +103,32 @@ def python_paths() -> list[str]:
     return out
 
 
+_ADDED_PATHS: list[str] | None = None
+
+
+def interpreter_added_paths() -> list[str]:
+    """The folders the child's interpreter puts on ``sys.path`` beyond its own installation: the entries of
+    ``.pth`` files, such as an editable install's source folder.  They are the grader's paths (no student text
+    may show them) and may hold another copy of whitted, the reference (the child must not read it).  Asked of
+    the interpreter once, started as the child is (``-I``: no PYTHONPATH, no user site)."""
+    global _ADDED_PATHS
+    if _ADDED_PATHS is None:
+        try:
+            done = subprocess.run([sys.executable, "-I", "-B", "-c", "import json, sys; print(json.dumps(sys.path))"],
+                                  capture_output=True, text=True, timeout=60, check=True)
+            entries = [str(p) for p in json.loads(done.stdout.splitlines()[-1])]
+        except (OSError, subprocess.SubprocessError, ValueError, IndexError):  # then this process's own path
+            entries = list(sys.path)
+        own = [Path(p) for p in python_paths()]
+        added: set[str] = set()
+        for entry in filter(None, entries):
+            path = Path(entry).resolve()
+            if path.is_dir() and not any(k == path or k in path.parents for k in own):
+                added |= {entry, str(path)}  # as written in the .pth file and resolved
+        _ADDED_PATHS = sorted(added)
+    return _ADDED_PATHS
+
+
 # ---------------------------------------------------------------------------
 # the sandbox
 # ---------------------------------------------------------------------------
