@@ -17,8 +17,13 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (..., 3) arrays."""
-    return np.cross(a, b)
+    """Row-wise cross product of (..., 3) arrays: numpy's ``np.cross`` to the
+    bit (the same products and differences), without its copies and axis moves
+    (several times faster on a mesh's rows)."""
+    a, b = np.asarray(a), np.asarray(b)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def max_component(a: np.ndarray) -> np.ndarray:

@@ -27,7 +27,7 @@ from whitted.scene.model import (
     Box, Cone, Disk, Mesh, Patch, Plane, Polygon, Rectangle, SceneObject, Sphere, Triangle,
 )
 from whitted.tessellation import fan, newell_normal
-from whitted.vector import dot, norm, normalize
+from whitted.vector import cross, dot, norm, normalize
 
 # Relative size below which a primitive counts as degenerate: area below
 # DEGENERATE_EPS * (its size)^2, length below DEGENERATE_EPS * (its size).
@@ -141,14 +141,20 @@ class _Collector:
         if not self.triangles:
             return None
         index = np.concatenate([np.full(len(t[1]), t[0]) for t in self.triangles])
-        v0, v1, v2, normals = (np.concatenate([t[k] for t in self.triangles]) for k in (1, 2, 3, 4))
+        # one mesh: its own (freshly gathered) corner arrays; several: joined
+        v0, v1, v2, normals = (self.triangles[0][k] if len(self.triangles) == 1 else
+                               np.concatenate([t[k] for t in self.triangles]) for k in (1, 2, 3, 4))
         smooth = np.concatenate([np.full(len(t[1]), t[5]) for t in self.triangles])
         uvs = np.concatenate([t[6] for t in self.triangles])
-        smooth &= np.all(norm(normals) > 0.0, axis=1)  # a zero vertex normal: shade flat
+        given = dot(normals, normals) > 0.0  # (P, 3): a zero vertex normal makes its triangle shade flat
+        smooth &= given[:, 0] & given[:, 1] & given[:, 2]
         # Drop zero-area triangles (relative to their longest edge).
-        area2 = norm(np.cross(v1 - v0, v2 - v0))
-        longest2 = np.maximum(np.maximum(dot(v1 - v0, v1 - v0), dot(v2 - v1, v2 - v1)), dot(v0 - v2, v0 - v2))
+        e01, e12, e20 = v1 - v0, v2 - v1, v0 - v2
+        area2 = norm(cross(e01, v2 - v0))
+        longest2 = np.maximum(np.maximum(dot(e01, e01), dot(e12, e12)), dot(e20, e20))
         keep = _flat_enough(area2, longest2)
+        if keep.all():  # the usual mesh: no copies
+            return TriangleGroup(v0, v1, v2, index, normals, smooth, uvs)
         return TriangleGroup(v0[keep], v1[keep], v2[keep], index[keep], normals[keep], smooth[keep], uvs[keep])
 
     def polygon_group(self, inside_test: str) -> PolygonGroup | None:

@@ -13,7 +13,7 @@ import numpy as np
 
 from whitted.geometry.base import PrimitiveGroup
 from whitted.kernels import jitable
-from whitted.vector import dot, normalize
+from whitted.vector import cross, dot, normalize
 
 # |n . dir| at or below this (the cosine of the ray's angle to the normal)
 # counts as parallel: such a ray would hit, if at all, unimaginably far away.
@@ -39,8 +39,8 @@ def plane_axes(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     along which n is smallest, and v = n x u.  Planar texture coordinates
     are measured along them."""
     helper = np.eye(3)[np.argmin(np.abs(normals), axis=-1)]
-    u = normalize(np.cross(helper, normals))
-    return u, np.cross(normals, u)
+    u = normalize(cross(helper, normals))
+    return u, cross(normals, u)
 
 
 class PlaneGroup(PrimitiveGroup):

@@ -79,7 +79,7 @@ class TriangleGroup(PrimitiveGroup):
         self.v2 = np.asarray(v2, dtype=np.float64).reshape(-1, 3)
         self.object_index = np.asarray(object_index, dtype=np.int64).reshape(-1)
         # Geometric normal from the vertex order, by the right-hand rule.
-        self.face_normals = normalize(np.cross(self.v1 - self.v0, self.v2 - self.v0))
+        self.face_normals = normalize(cross(self.v1 - self.v0, self.v2 - self.v0))
         flat = np.repeat(self.face_normals[:, None, :], 3, axis=1)
         if vertex_normals is None:
             self.vertex_normals = flat

@@ -47,7 +47,7 @@ from whitted.geometry.transform import TransformedGroup
 from whitted.geometry.triangle import TriangleGroup
 from whitted.scene.matrices import apply_normal, apply_point
 from whitted.tessellation import fan
-from whitted.vector import dot, normalize
+from whitted.vector import cross, dot, normalize
 
 DEFAULT_RESOLUTION = 32
 
@@ -72,8 +72,8 @@ class TriangleMesh:
     def winding(self) -> np.ndarray:
         """+1 where the vertex order turns counter-clockwise seen from the
         front side (the facing normal's), -1 where it turns the other way."""
-        cross = np.cross(self.positions[:, 1] - self.positions[:, 0], self.positions[:, 2] - self.positions[:, 0])
-        return np.where(dot(cross, self.facing) >= 0.0, 1.0, -1.0)
+        turn = cross(self.positions[:, 1] - self.positions[:, 0], self.positions[:, 2] - self.positions[:, 0])
+        return np.where(dot(turn, self.facing) >= 0.0, 1.0, -1.0)
 
     def take(self, index) -> "TriangleMesh":
         return TriangleMesh(self.positions[index], self.geometric[index], self.shading[index], self.facing[index],
@@ -98,7 +98,7 @@ def empty_mesh() -> TriangleMesh:
 
 def _flat(positions, obj, facing=None, shading=None, even_odd=False, prim_key=None) -> TriangleMesh:
     """Triangles (T, 3, 3) with face normals as geometric normals."""
-    face = normalize(np.cross(positions[:, 1] - positions[:, 0], positions[:, 2] - positions[:, 0]))
+    face = normalize(cross(positions[:, 1] - positions[:, 0], positions[:, 2] - positions[:, 0]))
     facing = face if facing is None else facing
     geometric = np.repeat(face[:, None, :], 3, axis=1)
     shading = geometric if shading is None else shading
@@ -112,12 +112,12 @@ def _curved(positions, normals, obj) -> TriangleMesh:
     """Triangles of a curved surface: the exact normals at the corners are
     both geometric and shading normals; each triangle is wound so that its
     face normal agrees with them (outward)."""
-    cross = np.cross(positions[:, 1] - positions[:, 0], positions[:, 2] - positions[:, 0])
-    backwards = dot(cross, normals.sum(axis=1)) < 0.0
+    turn = cross(positions[:, 1] - positions[:, 0], positions[:, 2] - positions[:, 0])
+    backwards = dot(turn, normals.sum(axis=1)) < 0.0
     positions, normals = positions.copy(), normals.copy()
     positions[backwards] = positions[backwards][:, ::-1]
     normals[backwards] = normals[backwards][:, ::-1]
-    face = normalize(np.where(backwards[:, None], -cross, cross))
+    face = normalize(np.where(backwards[:, None], -turn, turn))
     n = len(positions)
     return TriangleMesh(positions, normals, normals.copy(), face, np.asarray(obj, dtype=np.int64).reshape(n),
                         np.arange(n), np.zeros(n, dtype=bool))

@@ -1,0 +1,42 @@
+"""The shared vector helpers (whitted.vector) give numpy's own numbers to the bit: the tracer's images must not
+move when a helper is written out component by component for speed."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+from hypothesis.extra.numpy import array_shapes, arrays
+
+from whitted.vector import cross, max_component
+
+FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+def rows(shape):
+    return arrays(np.float64, shape, elements=FLOATS)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.data())
+def test_cross_is_numpys_cross_to_the_bit(data):
+    lead = data.draw(array_shapes(min_dims=0, max_dims=2, max_side=5))
+    a = data.draw(rows(lead + (3,)))
+    b = data.draw(rows(data.draw(st.sampled_from([lead, lead[1:], ()])) + (3,)))  # broadcast against a row
+    with np.errstate(all="ignore"):
+        expected, got = np.cross(a, b), cross(a, b)
+    assert got.shape == expected.shape and got.dtype == expected.dtype
+    assert np.array_equal(got.view(np.int64), expected.view(np.int64))  # NaN payloads and signed zeros too
+
+
+@settings(max_examples=100, deadline=None)
+@given(rows(st.tuples(st.integers(0, 6), st.just(3))))
+def test_max_component_is_numpys_max(a):
+    expected = np.max(a, axis=-1) if len(a) else np.zeros(0)
+    got = max_component(a)
+    assert np.array_equal(got, expected, equal_nan=True)
+
+
+def test_cross_of_the_axes():
+    x, y, z = np.eye(3)
+    assert np.array_equal(cross(x, y), z) and np.array_equal(cross(y, z), x) and np.array_equal(cross(z, x), y)
+    assert np.array_equal(cross(np.stack([x, y]), z), [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
