@@ -39,10 +39,11 @@ def norm(a: np.ndarray) -> np.ndarray:
 
 def normalize(a: np.ndarray) -> np.ndarray:
     """Unit vectors along the rows of a (zero rows stay zero)."""
-    n = norm(a)
+    n = norm(a)[..., None]
+    out = np.zeros(np.broadcast_shapes(a.shape, n.shape), dtype=np.result_type(a, n))
     with np.errstate(invalid="ignore", divide="ignore"):
-        out = a / n[..., None]
-    return np.where(n[..., None] > 0, out, 0.0)
+        np.divide(a, n, out=out, where=n > 0)  # one pass, no second array for the zero rows
+    return out
 
 
 def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra.numpy import array_shapes, arrays
 
-from whitted.vector import cross, max_component
+from whitted.vector import cross, max_component, normalize
 
 FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
 
@@ -40,3 +40,25 @@ def test_cross_of_the_axes():
     x, y, z = np.eye(3)
     assert np.array_equal(cross(x, y), z) and np.array_equal(cross(y, z), x) and np.array_equal(cross(z, x), y)
     assert np.array_equal(cross(np.stack([x, y]), z), [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+
+
+def _normalize_by_the_formula(a):
+    """a / |a| row by row, zero rows zero: the plain formula the helper must equal to the bit."""
+    n = np.sqrt(a[..., 0] * a[..., 0] + a[..., 1] * a[..., 1] + a[..., 2] * a[..., 2])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = a / n[..., None]
+    return np.where(n[..., None] > 0, out, 0.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.data())
+def test_normalize_is_the_formula_to_the_bit(data):
+    shape = data.draw(array_shapes(min_dims=0, max_dims=2, max_side=6)) + (3,)
+    dtype = data.draw(st.sampled_from([np.float64, np.float32]))
+    a = data.draw(arrays(dtype, shape, elements=st.floats(allow_nan=True, allow_infinity=True, width=32)
+                         | st.just(0.0)))
+    with np.errstate(all="ignore"):
+        expected, got = _normalize_by_the_formula(a), normalize(a)
+    assert got.shape == expected.shape and got.dtype == expected.dtype
+    bits = np.int64 if dtype == np.float64 else np.int32
+    assert np.array_equal(got.view(bits), expected.view(bits))  # NaN payloads and signed zeros too
