@@ -5,8 +5,11 @@ that died does not break the next render."""
 from __future__ import annotations
 
 import os
+import pickle
+import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import whitted.trace.render as r
@@ -44,11 +47,41 @@ def test_kept_workers_trace_each_renders_own_scene(bundles):
 
 def test_a_big_scene_reaches_the_workers_in_a_file_that_is_removed(bundles, monkeypatch, tmp_path):
     monkeypatch.setattr(r, "INLINE_SCENE_BYTES", 0)  # every scene is "big"
-    monkeypatch.setenv("TMPDIR", str(tmp_path))
-    monkeypatch.setattr(r.tempfile, "tempdir", None)  # gettempdir() reads TMPDIR again
+    monkeypatch.setattr(r, "_scene_folder", lambda: str(tmp_path))
+    written = []
+    write = r._write_scene_file
+    monkeypatch.setattr(r, "_write_scene_file", lambda *a: written.append(write(*a)) or written[-1])
     scene = small("mesh_torus.toml")
-    assert render(scene, workers=2).tobytes() == render(scene, workers=1).tobytes()
-    assert list(tmp_path.iterdir()) == []  # the scene's file went with the render
+    expected = render(scene, workers=1).tobytes()
+    r.worker_pool(2)
+    while r.workers_starting():  # up before the render: its bundles go to them, not to this process
+        time.sleep(0.05)
+    assert render(scene, workers=2).tobytes() == expected
+    assert len(written) == 1 and len(written[0].spans) > 10  # the scene's arrays went in the file, ...
+    assert list(tmp_path.iterdir()) == []  # which went with the render
+
+
+def test_a_scene_file_gives_the_prepared_scene_back_without_copying_its_arrays(tmp_path):
+    ctx = r.TraceContext(small("mesh_torus.toml"))
+    with r.scene_for_workers(ctx) as inline:
+        assert isinstance(inline, bytes)  # a small scene travels with each bundle
+    buffers = []
+    head = pickle.dumps(ctx, protocol=5, buffer_callback=buffers.append)
+    file = r._write_scene_file(str(tmp_path), head, buffers)
+    assert all(a % 64 == 0 for a, _ in file.spans)
+    loaded = file.load()
+    groups = {g.kind: g for g in loaded.groups}
+    original = {g.kind: g for g in ctx.groups}
+    v0 = groups["triangle"].v0
+    assert np.array_equal(v0, original["triangle"].v0) and not v0.flags.owndata  # a view of the mapping
+    assert np.array_equal(loaded.intersector.tree[0], ctx.intersector.tree[0])
+    before = Path(file.path).read_bytes()
+    v0[:] = 0.0  # copy on write: the file (the other workers' scene) does not change
+    assert Path(file.path).read_bytes() == before
+    Path(file.path).unlink()  # removed while mapped, as at the end of a render: the arrays stay
+    assert (v0 == 0.0).all() and np.array_equal(groups["triangle"].v1, original["triangle"].v1)
+    plain = r._write_scene_file(str(tmp_path), pickle.dumps(["no arrays"], protocol=5), [])
+    assert plain.load() == ["no arrays"]  # a big scene of Python objects only: the file holds its pickle
 
 
 def test_a_dead_worker_does_not_break_the_next_render(bundles):

@@ -89,15 +89,14 @@ def _init_worker(threads: int) -> None:
     kernels.set_threads(threads)  # the compiled engine's threads: the cores shared out, no oversubscription
 
 
-def _worker_bundle(token: tuple[int, int], scene: bytes | str, origins: np.ndarray, directions: np.ndarray,
+def _worker_bundle(token: tuple[int, int], scene: bytes | SceneFile, origins: np.ndarray, directions: np.ndarray,
                    keys: np.ndarray) -> tuple[np.ndarray, Stats]:
     """A bundle in a worker: the prepared scene of render ``token`` -- unpickled from ``scene``
-    (its bytes, or the file holding them) on the worker's first bundle of that render, then kept."""
+    (its bytes, or a :class:`SceneFile`) on the worker's first bundle of that render, then kept."""
     global _worker_ctx
     if _worker_ctx is None or _worker_ctx[0] != token:
         _worker_ctx = None  # the last render's scene goes before this one's arrives
-        data = scene if isinstance(scene, bytes) else Path(scene).read_bytes()
-        _worker_ctx = (token, pickle.loads(data))
+        _worker_ctx = (token, pickle.loads(scene) if isinstance(scene, bytes) else scene.load())
     ctx = _worker_ctx[1]
     ctx.stats = Stats(compare_feelers=ctx.stats.compare_feelers)
     return _trace_bundle(ctx, origins, directions, keys), ctx.stats
@@ -136,20 +135,65 @@ def workers_starting() -> bool:
     return _pool is not None and _pool.pid == os.getpid() and _pool.starter.is_alive()
 
 
+class SceneFile(NamedTuple):
+    """A prepared scene too big to travel with each bundle, in a file (``path``): its pickle
+    without the arrays' data at ``head`` (offset, length), each array's bytes at its (offset,
+    length) in ``spans`` (pickle protocol 5's out-of-band buffers).  A worker maps the file and
+    the arrays view the mapping (copy on write): no copy, no parse, pages shared between workers."""
+
+    path: str
+    head: tuple[int, int]
+    spans: tuple[tuple[int, int], ...]
+
+    def load(self) -> TraceContext:
+        import mmap
+
+        with open(self.path, "rb") as f:
+            if os.name == "posix":  # a mapped file may be removed (the render ends) while mapped
+                data = memoryview(mmap.mmap(f.fileno(), 0, flags=mmap.MAP_PRIVATE,
+                                            prot=mmap.PROT_READ | mmap.PROT_WRITE))
+            else:  # elsewhere it could not: read it
+                data = memoryview(bytearray(f.read()))
+        (a, n) = self.head
+        return pickle.loads(data[a:a + n], buffers=[data[a:a + n] for a, n in self.spans])
+
+
+def _scene_folder() -> str | None:
+    """Where a big scene's file goes: a memory-backed folder where there is one (Linux's /dev/shm)."""
+    shm = "/dev/shm"
+    return shm if os.path.isdir(shm) and os.access(shm, os.W_OK | os.X_OK) else None
+
+
+def _write_scene_file(folder: str, head: bytes, buffers: list) -> SceneFile:
+    path = Path(folder, "scene.data")
+    spans, offset = [], len(head)
+    with open(path, "wb") as f:
+        f.write(head)
+        for buffer in buffers:
+            raw = buffer.raw()
+            offset += -offset % 64  # each array 64-byte aligned, as numpy and the kernels like it
+            f.seek(offset)
+            f.write(raw)
+            spans.append((offset, raw.nbytes))
+            offset += raw.nbytes
+    return SceneFile(str(path), (0, len(head)), tuple(spans))
+
+
 @contextmanager
 def scene_for_workers(ctx: TraceContext):
     """The prepared scene as the workers get it: its pickled bytes, sent with each bundle when
-    small; else the name of a temporary file holding them, which each worker reads once."""
-    data = pickle.dumps(ctx, protocol=pickle.HIGHEST_PROTOCOL)
-    folder = None
-    if len(data) > INLINE_SCENE_BYTES:
+    small; else a :class:`SceneFile`, which each worker maps once."""
+    buffers: list[pickle.PickleBuffer] = []
+    head = pickle.dumps(ctx, protocol=5, buffer_callback=buffers.append)
+    folder = scene = None
+    if len(head) + sum(b.raw().nbytes for b in buffers) > INLINE_SCENE_BYTES:
         try:
-            folder = tempfile.mkdtemp(prefix="whitted-scene-")
-            Path(folder, "scene.pickle").write_bytes(data)
+            folder = tempfile.mkdtemp(prefix="whitted-scene-", dir=_scene_folder())
+            scene = _write_scene_file(folder, head, buffers)
         except OSError:  # no temporary folder to write in: the bytes travel with each bundle
-            folder = None
+            pass
     try:
-        yield data if folder is None else str(Path(folder, "scene.pickle"))
+        yield scene if scene is not None else pickle.dumps(ctx, protocol=pickle.HIGHEST_PROTOCOL)
     finally:
         if folder is not None:
             shutil.rmtree(folder, ignore_errors=True)
