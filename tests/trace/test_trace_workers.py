@@ -61,6 +61,15 @@ def test_a_big_scene_reaches_the_workers_in_a_file_that_is_removed(bundles, monk
     assert list(tmp_path.iterdir()) == []  # which went with the render
 
 
+def test_a_full_memory_folder_sends_the_scene_through_the_temporary_folder(monkeypatch, tmp_path):
+    monkeypatch.setattr(r, "INLINE_SCENE_BYTES", 0)
+    monkeypatch.setattr(r, "_scene_folder", lambda: str(tmp_path / "full"))  # cannot be written in
+    monkeypatch.setattr(r.tempfile, "tempdir", str(tmp_path))
+    with r.scene_for_workers(r.TraceContext(small("mesh_torus.toml"))) as scene:
+        assert isinstance(scene, r.SceneFile) and Path(scene.path).parent.parent == tmp_path
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_a_scene_file_gives_the_prepared_scene_back_without_copying_its_arrays(tmp_path):
     ctx = r.TraceContext(small("mesh_torus.toml"))
     with r.scene_for_workers(ctx) as inline:

@@ -187,11 +187,17 @@ def scene_for_workers(ctx: TraceContext):
     head = pickle.dumps(ctx, protocol=5, buffer_callback=buffers.append)
     folder = scene = None
     if len(head) + sum(b.raw().nbytes for b in buffers) > INLINE_SCENE_BYTES:
-        try:
-            folder = tempfile.mkdtemp(prefix="whitted-scene-", dir=_scene_folder())
-            scene = _write_scene_file(folder, head, buffers)
-        except OSError:  # no temporary folder to write in: the bytes travel with each bundle
-            pass
+        # in memory first; where that is full (a container's small /dev/shm), the temporary folder;
+        # where neither can be written, the bytes travel with each bundle
+        for where in dict.fromkeys([_scene_folder(), None]):
+            try:
+                folder = tempfile.mkdtemp(prefix="whitted-scene-", dir=where)
+                scene = _write_scene_file(folder, head, buffers)
+                break
+            except OSError:
+                if folder is not None:
+                    shutil.rmtree(folder, ignore_errors=True)
+                folder = None
     try:
         yield scene if scene is not None else pickle.dumps(ctx, protocol=pickle.HIGHEST_PROTOCOL)
     finally:
