@@ -113,9 +113,9 @@ def test_while_new_workers_start_this_process_traces_the_last_bundles(bundles, m
     here = []
     real = r._trace_bundle
 
-    def traced_here(ctx, origins, directions, keys):
-        here.append(len(origins))
-        return real(ctx, origins, directions, keys)
+    def traced_here(ctx, rays):
+        here.append(len(rays[0]))
+        return real(ctx, rays)
 
     monkeypatch.setattr(r, "_trace_bundle", traced_here)  # this process only: the workers import their own
     assert render(scene, workers=2).tobytes() == expected

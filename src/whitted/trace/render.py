@@ -78,8 +78,15 @@ def worker_context():
     return mp_context
 
 
-def _trace_bundle(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray, keys: np.ndarray) -> np.ndarray:
+def _trace_bundle(ctx: TraceContext, rays: tuple) -> np.ndarray:
+    """The colours of a bundle's eye rays: ``rays`` is (origins, directions, keys), or (film
+    positions,), whose rays the camera makes here, where the bundle is traced (in a worker, say)."""
     start = time.perf_counter()
+    if len(rays) == 1:  # "d = unit vector from positionEye toward the center point of P"
+        (film_xy,) = rays
+        s = ctx.settings
+        rays = (*primary_rays(ctx.scene.camera, s.width, s.height, film_xy), eye_ray_keys(film_xy))
+    origins, directions, keys = rays
     colours = trace_eye_rays(ctx, origins, directions, keys=keys)
     ctx.stats.busy_seconds += time.perf_counter() - start
     return colours
@@ -89,8 +96,7 @@ def _init_worker(threads: int) -> None:
     kernels.set_threads(threads)  # the compiled engine's threads: the cores shared out, no oversubscription
 
 
-def _worker_bundle(token: tuple[int, int], scene: bytes | SceneFile, origins: np.ndarray, directions: np.ndarray,
-                   keys: np.ndarray) -> tuple[np.ndarray, Stats]:
+def _worker_bundle(token: tuple[int, int], scene: bytes | SceneFile, rays: tuple) -> tuple[np.ndarray, Stats]:
     """A bundle in a worker: the prepared scene of render ``token`` -- unpickled from ``scene``
     (its bytes, or a :class:`SceneFile`) on the worker's first bundle of that render, then kept."""
     global _worker_ctx
@@ -99,7 +105,7 @@ def _worker_bundle(token: tuple[int, int], scene: bytes | SceneFile, origins: np
         _worker_ctx = (token, pickle.loads(scene) if isinstance(scene, bytes) else scene.load())
     ctx = _worker_ctx[1]
     ctx.stats = Stats(compare_feelers=ctx.stats.compare_feelers)
-    return _trace_bundle(ctx, origins, directions, keys), ctx.stats
+    return _trace_bundle(ctx, rays), ctx.stats
 
 
 def worker_pool(workers: int) -> ProcessPoolExecutor:
@@ -205,10 +211,10 @@ def scene_for_workers(ctx: TraceContext):
             shutil.rmtree(folder, ignore_errors=True)
 
 
-def _in_workers(ctx: TraceContext, workers: int, bundles: list[tuple[int, int]], origins: np.ndarray,
-                directions: np.ndarray, keys: np.ndarray):
-    """Trace the bundles in the worker processes: yields ((a, b), (colours, counts)) as they finish
-    (counts None for a bundle this process traced itself, into ``ctx.stats``)."""
+def _in_workers(ctx: TraceContext, workers: int, bundles: list[tuple[int, int]], rays):
+    """Trace the bundles in the worker processes (``rays(a, b)``: what :func:`_trace_bundle` takes
+    for rays a..b-1): yields ((a, b), (colours, counts)) as they finish (counts None for a bundle
+    this process traced itself, into ``ctx.stats``)."""
     global _pool, _renders
     _renders += 1
     token = (os.getpid(), _renders)  # the workers keep the prepared scene of this render, by its token
@@ -220,12 +226,11 @@ def _in_workers(ctx: TraceContext, workers: int, bundles: list[tuple[int, int]],
             rest = list(bundles)
             while rest and workers_starting():  # meanwhile this process traces the last bundles itself
                 a, b = rest.pop()
-                yield (a, b), (_trace_bundle(ctx, origins[a:b], directions[a:b], keys[a:b]), None)
+                yield (a, b), (_trace_bundle(ctx, rays(a, b)), None)
             for attempt in (1, 2):
                 pool = worker_pool(workers)
                 try:
-                    futures = {pool.submit(_worker_bundle, token, scene, origins[a:b], directions[a:b],
-                                           keys[a:b]): (a, b) for a, b in rest}
+                    futures = {pool.submit(_worker_bundle, token, scene, rays(a, b)): (a, b) for a, b in rest}
                     break
                 except (BrokenProcessPool, RuntimeError):  # a worker of an earlier render died, or the
                     # pool was shut down: new workers, once
@@ -251,8 +256,19 @@ def trace_rays(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray, p
     """Radiance (N, 3) of eye rays, traced with ``max_depth`` in bundles.
     ``keys`` name the rays by integers (:func:`whitted.sampling.keys.eye_ray_keys`
     of their film positions; by default their place in the list)."""
-    n = len(origins)
-    keys = index_keys(n) if keys is None else keys
+    keys = index_keys(len(origins)) if keys is None else keys
+    return _in_bundles(ctx, len(origins), lambda a, b: (origins[a:b], directions[a:b], keys[a:b]), progress, workers)
+
+
+def trace_film(ctx: TraceContext, film_xy: np.ndarray, progress: bool = False, workers: int = 1) -> np.ndarray:
+    """Radiance (N, 3) of the eye rays through film positions (N, 2): the pixels' rays, each bundle's
+    made by the camera where the bundle is traced (so the workers make theirs side by side)."""
+    return _in_bundles(ctx, len(film_xy), lambda a, b: (film_xy[a:b],), progress, workers)
+
+
+def _in_bundles(ctx: TraceContext, n: int, rays, progress: bool, workers: int) -> np.ndarray:
+    """Rays 0..n-1 in bundles of consecutive rays (``rays(a, b)``: bundle a..b-1, for
+    :func:`_trace_bundle`), in this process or the workers; their colours (n, 3)."""
     out = np.empty((n, 3))
     size = RAYS_PER_BUNDLE
     if workers > 1 and n > size:  # several bundles: smaller ones, so the workers finish together
@@ -266,7 +282,7 @@ def trace_rays(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray, p
     start_time = time.perf_counter()
     workers = min(workers, len(bundles))
     if workers > 1:
-        for (a, b), (colours, stats) in _in_workers(ctx, workers, bundles, origins, directions, keys):
+        for (a, b), (colours, stats) in _in_workers(ctx, workers, bundles, rays):
             out[a:b] = colours
             if stats is not None:
                 ctx.stats.merge(stats)
@@ -274,7 +290,7 @@ def trace_rays(ctx: TraceContext, origins: np.ndarray, directions: np.ndarray, p
                 bar.update(b - a)
     else:
         for a, b in bundles:  # bundles of rays, not single rays
-            out[a:b] = _trace_bundle(ctx, origins[a:b], directions[a:b], keys[a:b])
+            out[a:b] = _trace_bundle(ctx, rays(a, b))
             if bar is not None:
                 bar.update(b - a)
     if bar is not None:
@@ -299,8 +315,7 @@ def render_samples(scene: Scene, aa: Antialiasing | None = None, stats: Stats | 
     ctx = TraceContext(scene, stats)
 
     def trace(film_xy: np.ndarray) -> np.ndarray:
-        origins, directions = primary_rays(scene.camera, s.width, s.height, film_xy)
-        return trace_rays(ctx, origins, directions, progress, workers, eye_ray_keys(film_xy))
+        return trace_film(ctx, film_xy, progress, workers)
 
     if pattern is not None:
         return pattern, trace(pattern.film_xy)
