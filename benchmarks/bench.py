@@ -192,7 +192,8 @@ def engine_cases() -> list[tuple[str, object, str | None]]:
 
 def _render_with(scene, engine: str, aa, workers: int = 1, threads: int | None = None):
     """(stats, seconds, pattern) of one render on the numpy path or the compiled engine
-    (``threads``: the compiled walk's threads in this process; default all cores)."""
+    (``threads``: the cores this process may use -- its bundles in that many threads, or one
+    bundle's walk on them; default all cores)."""
     from whitted import kernels
     from whitted.trace.render import default_workers, render_samples
 
@@ -225,7 +226,7 @@ def section_engine(args) -> None:
 
     cores = default_workers()
     print(f"compiled engine: {'numba ' + __import__('numba').__version__ if kernels.AVAILABLE else kernels.REASON}; "
-          f"one process (the walk on {cores} threads) unless said; intersection time as --stats measures it "
+          f"one process (its bundles in {cores} threads) unless said; intersection time as --stats measures it "
           f"(the intersector's calls); 'N workers': --workers {cores}, the command's default, on the same "
           "cores as Mitsuba")
     header = (f"{'case':<24} {'rays':>10} {'numpy isect':>11} {'engine isect':>12} {'isect x':>7} "
@@ -298,8 +299,8 @@ def section_engine(args) -> None:
             two.append(_render_with(scene, "compiled", None, 2)[1])
         one, threaded, two = min(one), min(threaded), min(two)
         print(f"\n--workers on balls_s2 512x512 (compiled engine, best of 3): 1 worker on one core {one:.2f} s, "
-              f"2 workers {two:.2f} s: {one / two:.2f}x; 1 worker with the walk on {cores} threads {threaded:.2f} s: "
-              f"{threaded / two:.2f}x")
+              f"2 workers {two:.2f} s: {one / two:.2f}x; 1 worker with its bundles in {cores} threads "
+              f"{threaded:.2f} s: {one / threaded:.2f}x of one core, {threaded / two:.2f}x of 2 workers' time")
 
 
 SECTIONS = {"scenes": section_scenes, "aa": section_aa, "min_weight": section_min_weight, "engine": section_engine}

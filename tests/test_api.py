@@ -214,7 +214,7 @@ def test_srgb_is_colour_sciences_to_the_bit():
 
 
 def test_workers_none_is_every_core_for_big_renders_only(monkeypatch):
-    """workers=None (the command's default): every core from 2^20 eye rays on, one process below,
+    """workers=None (the command's default): every core from 2^22 eye rays on, one process below,
     where starting the workers costs more than they save; a number given is kept."""
     import whitted.trace.render as render_module
     from whitted.api import RenderJob
@@ -222,7 +222,7 @@ def test_workers_none_is_every_core_for_big_renders_only(monkeypatch):
     monkeypatch.setattr(render_module, "default_workers", lambda: 6)
     scene = wt.load(REFERENCE_SCENES / "prim_sphere.toml")
     jobs = {(size, aa): RenderJob(scene, aa, workers=None, width=size, height=size).workers
-            for size in (512, 1024) for aa in ("none", "supersample:2", "corners")}
-    assert jobs == {(512, "none"): 1, (512, "supersample:2"): 6, (512, "corners"): 1,
-                    (1024, "none"): 6, (1024, "supersample:2"): 6, (1024, "corners"): 6}
+            for size in (1024, 2048) for aa in ("none", "supersample:2", "corners")}
+    assert jobs == {(1024, "none"): 1, (1024, "supersample:2"): 6, (1024, "corners"): 1,
+                    (2048, "none"): 6, (2048, "supersample:2"): 6, (2048, "corners"): 6}
     assert RenderJob(scene, workers=3, width=64, height=64).workers == 3

@@ -134,8 +134,9 @@ def antialiasing(aa, seed: int = 0):
 
 # workers=None: every core for a render of at least this many eye rays, one process below: the
 # workers' start (about a second on two cores: the worker server imports the tracer and loads the
-# kernels, beside the render) costs more than they save on a smaller one (README, "Speed")
-AUTO_WORKERS_RAYS = 1 << 20
+# kernels, beside the render) costs more than they save on a smaller one, where the one process's
+# bundles already share the cores in threads (README, "Speed")
+AUTO_WORKERS_RAYS = 1 << 22
 
 
 def check_workers(workers, option: str = "workers", eye_rays: int | None = None) -> int:
@@ -196,7 +197,7 @@ def render(scene: Scene, *, aa: str = "none", seed: int | None = None, workers: 
     ``transparent_shadows``, ``tir_rule`` ("mirror_ray", "merged"), ``ray_epsilon``
     ("float32", "float64": the spawn offset's precision); ``aa`` ("none", "supersample:K[:jitter]",
     "corners", "adaptive[:THRESHOLD[:DEPTH]]"), ``seed``, ``workers`` (1 by
-    default here; None: every core, for a render of 2^20 eye rays or more, else one), ``stats`` (also count what closest-hit
+    default here; None: every core, for a render of 2^22 eye rays or more, else one), ``stats`` (also count what closest-hit
     feelers would cost).  The scene itself is not changed.  ``img.stats``
     holds the figures ``--stats`` prints; ``img.info`` the settings, rays per
     pixel and seconds."""

@@ -119,7 +119,7 @@ class Stats:
         busy = self.busy_seconds or self.total_seconds
         share = self.intersect_seconds / busy if busy else 0.0
         lines.append(
-            f"time: {self.total_seconds:.3f} s wall clock; of {busy:.3f} s spent tracing (all workers), "
+            f"time: {self.total_seconds:.3f} s wall clock; of {busy:.3f} s spent tracing (all workers and threads), "
             f"{self.intersect_seconds:.3f} s in intersection tests ({100 * share:.1f}%), "
             f"{busy - self.intersect_seconds:.3f} s in shading and the rest"
         )

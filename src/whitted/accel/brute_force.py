@@ -22,6 +22,7 @@ class BruteForce:
     name = "none"
     build_seconds = 0.0
     memory_bytes = 0
+    concurrent = True  # its queries change nothing it holds: bundles may call it from several threads
 
     def __init__(self, groups: list[PrimitiveGroup]):
         self.groups = groups

@@ -88,6 +88,20 @@ def threads() -> int:
     return 1
 
 
+def threadsafe_layer() -> bool:
+    """May parallel kernels start from several threads at once?  numba's "omp" and "tbb"
+    threading layers allow it; its "workqueue" layer aborts the process.  False before any
+    parallel kernel has run in this process (the layer is chosen then)."""
+    if not AVAILABLE:
+        return False
+    import numba
+
+    try:
+        return numba.threading_layer() in ("omp", "tbb")
+    except ValueError:  # no layer chosen yet
+        return False
+
+
 # -- compiling, with a cache that knows what it compiled -----------------------
 # numba's own cache checks only the file of the compiled function, not the
 # routines it calls; so the kernels are cached in a folder named after a hash of

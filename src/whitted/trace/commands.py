@@ -144,8 +144,9 @@ def register(subparsers) -> None:
     p.add_argument("--stats", action="store_true", help="print rays by kind, tests and where the time went")
     p.add_argument("--stats-json", metavar="FILE", help="write the statistics as JSON")
     p.add_argument("--aa-map", metavar="FILE", help="also write a picture of where the rays went")
-    p.add_argument("--workers", type=int, help="worker processes (default: all cores for 2^20 eye rays or more, such as 1024x1024, else "
-                        "1: starting workers takes about a second); any number gives the same bytes")
+    p.add_argument("--workers", type=int, help="worker processes (default: all cores for 2^22 eye rays or more, such as 2048x2048, else "
+                        "1, whose bundles share the cores in threads: starting workers takes about a second); any "
+                        "number gives the same bytes")
     p.set_defaults(func=cmd_render)
 
     p = subparsers.add_parser("explain", help="print the ray tree of one pixel, step by step")

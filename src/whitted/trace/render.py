@@ -3,15 +3,19 @@ color of P = rayTracer(positionEye, d, maxDepth)".
 
 The pixels' rays come from an antialiasing pattern (``whitted.sampling``;
 pixel centres by default); they are traced in bundles of ``RAYS_PER_BUNDLE``
-consecutive rays (tiles of image rows), in worker processes when
-``workers > 1``, and reduced into pixels by the pattern.  A ray's colour
-does not depend on the bundle it travels in, so any number of workers gives
-the same bytes.  The worker processes stay from one render to the next
-(:func:`worker_pool`); each render hands them its own prepared scene.
+consecutive rays (tiles of image rows), each bundle's eye rays made by the
+camera where the bundle is traced, and reduced into pixels by the pattern.
+Several bundles go at once: in threads of this process (:func:`bundle_threads`:
+numpy's loops and the compiled walk run without Python's lock), or in worker
+processes when ``workers > 1``.  A ray's colour does not depend on the bundle
+it travels in, so any number of threads or workers gives the same bytes.  The
+worker processes stay from one render to the next (:func:`worker_pool`); each
+render hands them its own prepared scene.
 """
 
 from __future__ import annotations
 
+import copy
 import multiprocessing
 import os
 import pickle
@@ -19,7 +23,7 @@ import shutil
 import tempfile
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed, wait
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from pathlib import Path
@@ -34,11 +38,14 @@ from whitted.sampling.keys import eye_ray_keys, index_keys
 from whitted.sampling.patterns import SamplePattern
 from whitted.scene.model import Scene
 from whitted.stats import Stats
+from whitted.trace.recorder import NO_RECORDER
 from whitted.trace.tracer import TraceContext, trace_eye_rays
 
 RAYS_PER_BUNDLE = 1 << 15  # fewer rays than this are traced in this process, whatever --workers says
 BUNDLES_PER_WORKER = 4  # with several workers: this many bundles each, so none waits long for the last,
 MIN_BUNDLE = 1024  # of at least this many rays (a bundle's fixed cost: a few dozen numpy calls per level)
+THREAD_BUNDLE = 1 << 13  # a bundle traced beside others in threads has at least this many rays: a smaller
+# one spends more of its time in Python itself, which runs one thread at a time
 # what the worker server imports once, so that every worker forked from it starts with it: the main
 # module (the default's), the tracer, and the compiled kernels (loaded last: see accel/engine/warm.py)
 WORKER_PRELOAD = ["__main__", "whitted.trace.render", "whitted.accel.engine.warm"]
@@ -268,11 +275,16 @@ def trace_film(ctx: TraceContext, film_xy: np.ndarray, progress: bool = False, w
 
 def _in_bundles(ctx: TraceContext, n: int, rays, progress: bool, workers: int) -> np.ndarray:
     """Rays 0..n-1 in bundles of consecutive rays (``rays(a, b)``: bundle a..b-1, for
-    :func:`_trace_bundle`), in this process or the workers; their colours (n, 3)."""
+    :func:`_trace_bundle`), in this process or the workers; their colours (n, 3).  In a
+    process, several bundles at once, one per thread, where :func:`bundle_threads` allows."""
     out = np.empty((n, 3))
+    threads = bundle_threads(ctx) if workers <= 1 else 1
     size = RAYS_PER_BUNDLE
     if workers > 1 and n > size:  # several bundles: smaller ones, so the workers finish together
         size = min(size, max(MIN_BUNDLE, -(-n // (workers * BUNDLES_PER_WORKER))))
+    elif threads > 1 and n >= threads * THREAD_BUNDLE:  # the same for threads, in equal bundles of THREAD_BUNDLE
+        each = min(BUNDLES_PER_WORKER, n // (threads * THREAD_BUNDLE))  # rays or more
+        size = min(size, -(-n // (threads * each)))
     bundles = [(start, min(n, start + size)) for start in range(0, n, size)]
     bar = None
     if progress:
@@ -282,21 +294,54 @@ def _in_bundles(ctx: TraceContext, n: int, rays, progress: bool, workers: int) -
     start_time = time.perf_counter()
     workers = min(workers, len(bundles))
     if workers > 1:
-        for (a, b), (colours, stats) in _in_workers(ctx, workers, bundles, rays):
-            out[a:b] = colours
-            if stats is not None:
-                ctx.stats.merge(stats)
-            if bar is not None:
-                bar.update(b - a)
-    else:
-        for a, b in bundles:  # bundles of rays, not single rays
-            out[a:b] = _trace_bundle(ctx, rays(a, b))
-            if bar is not None:
-                bar.update(b - a)
+        traced = _in_workers(ctx, workers, bundles, rays)
+    elif threads > 1 and len(bundles) > 1:
+        traced = _in_threads(ctx, threads, bundles, rays)
+    else:  # bundles of rays, not single rays
+        traced = (((a, b), (_trace_bundle(ctx, rays(a, b)), None)) for a, b in bundles)
+    for (a, b), (colours, stats) in traced:
+        out[a:b] = colours
+        if stats is not None:
+            ctx.stats.merge(stats)
+        if bar is not None:
+            bar.update(b - a)
     if bar is not None:
         bar.close()
     ctx.stats.total_seconds += time.perf_counter() - start_time
     return out
+
+
+def bundle_threads(ctx: TraceContext) -> int:
+    """How many bundles this process may trace at once, one per thread: numpy's loops and the
+    compiled walk run without Python's lock, so the threads share the cores.  As many as the
+    compiled kernels' threads (the process's share of the cores), when the intersector says its
+    queries may run side by side (``concurrent``: the compiled engines, brute force; not a
+    wrapper, such as the instances' resolver, which keeps state per query); one while a recorder
+    (explain) or per-ray test counts listen, which follow the rays in order."""
+    concurrent = getattr(type(ctx.intersector), "concurrent", False)  # the class's word: a wrapper's
+    # attribute lookups may reach the object it wraps
+    if not concurrent or not ctx.intersector.concurrent:
+        return 1
+    if ctx.recorder is not NO_RECORDER or ctx.stats.tests_per_ray is not None:
+        return 1
+    return kernels.threads()
+
+
+def _in_threads(ctx: TraceContext, threads: int, bundles: list[tuple[int, int]], rays):
+    """Trace the bundles in ``threads`` threads of this process, each with its own statistics and
+    the compiled walk on that thread alone: yields ((a, b), (colours, counts)) in order."""
+    def one(bundle: tuple[int, int]):
+        kernels.set_threads(1)  # numba's setting is per thread: this bundle's walk on this thread
+        here = copy.copy(ctx)
+        here.stats = Stats(compare_feelers=ctx.stats.compare_feelers)
+        return bundle, (_trace_bundle(here, rays(*bundle)), here.stats)
+
+    with ThreadPoolExecutor(threads, thread_name_prefix="whitted-bundle") as pool:
+        try:
+            yield from pool.map(one, bundles)
+        except BaseException:  # a bundle's error, or Ctrl-C: the bundles not started are dropped
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
 
 
 def pattern_rays(scene: Scene, pattern: SamplePattern) -> tuple[np.ndarray, np.ndarray]:

@@ -121,6 +121,13 @@ class CompiledBVH:
 
     name = "compiled"
 
+    @property
+    def concurrent(self) -> bool:
+        """May bundles query it from several threads at once?  Its queries change nothing it
+        holds; the walk releases the GIL, and starts from several threads where numba's
+        threading layer allows it."""
+        return kernels.threadsafe_layer()
+
     def __init__(self, groups):
         from whitted.accel.engine.build import build_flat_bvh
 

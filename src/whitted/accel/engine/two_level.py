@@ -109,6 +109,7 @@ class TwoLevelBVH:
 
     name = "compiled"
     resolves_instances = True  # its hits name the member: whitted.accel.instances adds nothing
+    concurrent = CompiledBVH.concurrent  # as the one-level engine: its queries change nothing it holds
 
     def __init__(self, groups):
         from whitted.accel.engine.build import build_flat_bvh

@@ -111,7 +111,7 @@ def _walk_two_level(row, o, d, t_min, bound, any_hit, top, top_unbounded, entry_
     return best_t, best_g, best_m
 
 
-@compiled(parallel=True, error_model="numpy")
+@compiled(parallel=True, error_model="numpy", nogil=True)
 def walk_two_level_bundle(origins, directions, t_min, bounds, any_hit, top, top_unbounded, top_stack, entry_gid,
                           entry_level, entry_inverse, ranges, nodes, unbounded, kind, local, data, stack_size,
                           out_t, out_g, out_member, counts, ray_tests):

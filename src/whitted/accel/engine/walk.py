@@ -189,10 +189,11 @@ def push_children(row, o, inv, node_lo, node_hi, left, best_t, stack_node, stack
     return sp
 
 
-@compiled(parallel=True, error_model="numpy")
+@compiled(parallel=True, error_model="numpy", nogil=True)
 def walk_bundle(origins, directions, t_min, bounds, any_hit, tree, stack_size, unbounded, kind, local, data,
                 out_t, out_g, counts, ray_tests):
-    """Walk every ray of a bundle (in parallel, RAYS_PER_TASK rays per task).
+    """Walk every ray of a bundle (in parallel, RAYS_PER_TASK rays per task; without Python's lock,
+    so that bundles in several threads walk side by side).
     ``counts`` (tasks, KINDS + 2): tests by kind, nodes and box tests of each
     task; ``ray_tests`` (N,): the primitive tests of each ray."""
     n = origins.shape[0]
