@@ -244,7 +244,8 @@ def section_engine(args) -> None:
             time.sleep(0.05)
     for label, scene, aa in cases:
         _render_with(scene, "compiled", aa)  # warm: the kernels' compile or cache load, the BVH build
-        stats, seconds, pattern = _render_with(scene, "compiled", aa)
+        # the best of 3, as Mitsuba's warm time is its best call: the machine's load moves both
+        stats, seconds, pattern = min((_render_with(scene, "compiled", aa) for _ in range(3)), key=lambda r: r[1])
         rays = total_rays(stats)
         numpy_isect = numpy_s = ratio = ""
         if not args.no_numpy:
@@ -253,13 +254,13 @@ def section_engine(args) -> None:
             ratio = f"{n_stats.intersect_seconds / max(stats.intersect_seconds, 1e-9):>6.1f}x"
         pooled = ""
         if cores > 1:
-            _, pooled_seconds, _ = _render_with(scene, "compiled", aa, cores)
+            pooled_seconds = min(_render_with(scene, "compiled", aa, cores)[1] for _ in range(3))
             pooled = f"{pooled_seconds:>9.2f}"
         mitsuba = ours = ours_pooled = ""
         if not args.no_mitsuba:
             from whitted.reference.bench import mitsuba_timing
 
-            warm = mitsuba_timing(scene, pattern, repeat=2)["warm_seconds"]
+            warm = mitsuba_timing(scene, pattern, repeat=3)["warm_seconds"]  # its best of 3 warm calls
             mitsuba, ours = f"{warm:>9.3f}", f"{seconds / warm:>6.1f}x"
             ours_pooled = f"{pooled_seconds / warm:>6.1f}x" if pooled else ""
         print(f"{label:<24} {rays:>10,} {numpy_isect:>11} {stats.intersect_seconds:>11.2f}s {ratio:>7} "
