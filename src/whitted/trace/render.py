@@ -167,8 +167,8 @@ class SceneFile(NamedTuple):
                                             prot=mmap.PROT_READ | mmap.PROT_WRITE))
             else:  # elsewhere it could not: read it
                 data = memoryview(bytearray(f.read()))
-        (a, n) = self.head
-        return pickle.loads(data[a:a + n], buffers=[data[a:a + n] for a, n in self.spans])
+        start, length = self.head
+        return pickle.loads(data[start:start + length], buffers=[data[a:a + n] for a, n in self.spans])
 
 
 def _scene_folder() -> str | None:
@@ -282,8 +282,8 @@ def _in_bundles(ctx: TraceContext, n: int, rays, progress: bool, workers: int) -
     size = RAYS_PER_BUNDLE
     if workers > 1 and n > size:  # several bundles: smaller ones, so the workers finish together
         size = min(size, max(MIN_BUNDLE, -(-n // (workers * BUNDLES_PER_WORKER))))
-    elif threads > 1 and n >= threads * THREAD_BUNDLE:  # the same for threads, in equal bundles of THREAD_BUNDLE
-        each = min(BUNDLES_PER_WORKER, n // (threads * THREAD_BUNDLE))  # rays or more
+    elif threads > 1 and n >= threads * THREAD_BUNDLE:  # the same for threads: equal bundles, none below
+        each = min(BUNDLES_PER_WORKER, n // (threads * THREAD_BUNDLE))  # THREAD_BUNDLE rays
         size = min(size, -(-n // (threads * each)))
     bundles = [(start, min(n, start + size)) for start in range(0, n, size)]
     bar = None
