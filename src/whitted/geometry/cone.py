@@ -23,7 +23,7 @@ import numpy as np
 
 from whitted.geometry.base import PrimitiveGroup
 from whitted.kernels import jitable
-from whitted.vector import dot, norm, normalize
+from whitted.vector import cross, dot, norm, normalize
 
 
 @jitable
@@ -149,10 +149,10 @@ class ConeGroup(PrimitiveGroup):
         axis, base = self.axes[prims], self.bases[prims]
         h = dot(points - base, axis)
         to_rim = np.minimum(h, self.heights[prims] - h)
-        cross = np.cross(directions, axis)
-        length = norm(cross)
+        across = cross(directions, axis)
+        length = norm(across)
         with np.errstate(invalid="ignore", divide="ignore"):
-            b = np.where(length > 1e-12, np.abs(dot(points - base, cross)) / length, 0.0)
+            b = np.where(length > 1e-12, np.abs(dot(points - base, across)) / length, 0.0)
         radius = self.base_radii[prims] + self.slopes[prims] * h
         return np.maximum(0.0, np.minimum(to_rim, radius - b))
 

@@ -140,7 +140,7 @@ def _keep_nondegenerate(mesh: TriangleMesh) -> TriangleMesh:
     longest edge squared, the ray tracer's rule."""
     p = mesh.positions
     e = [p[:, 1] - p[:, 0], p[:, 2] - p[:, 1], p[:, 0] - p[:, 2]]
-    area2 = np.linalg.norm(np.cross(e[0], -e[2]), axis=1)
+    area2 = np.linalg.norm(cross(e[0], -e[2]), axis=1)
     longest2 = np.maximum(np.maximum(dot(e[0], e[0]), dot(e[1], e[1])), dot(e[2], e[2]))
     return mesh.take(np.flatnonzero(area2 > DEGENERATE_EPS * longest2))
 
@@ -170,8 +170,8 @@ def sphere_triangles(centers, radii, obj, resolution: int = DEFAULT_RESOLUTION) 
 def _perpendiculars(axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors u, v with (u, v, axis) orthonormal, for each axis (M, 3)."""
     helper = np.where((np.abs(axes[:, 0]) < 0.9)[:, None], [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    u = normalize(np.cross(axes, helper))
-    return u, np.cross(axes, u)
+    u = normalize(cross(axes, helper))
+    return u, cross(axes, u)
 
 
 def cone_triangles(bases, base_radii, apexes, apex_radii, obj, resolution: int = DEFAULT_RESOLUTION,

@@ -23,7 +23,7 @@ import shutil
 import tempfile
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed, wait
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from pathlib import Path
@@ -138,7 +138,7 @@ def _start_workers(pool: ProcessPoolExecutor, workers: int) -> None:
     """Start the pool's processes, one per submit: the first waits for the worker
     server (its imports and kernels, about a second), which forks them."""
     try:
-        wait([pool.submit(int) for _ in range(workers)])  # one no-op task per process
+        list(pool.map(int, range(workers)))  # a no-op task per process, each waited for
     except Exception:  # noqa: BLE001 -- a broken pool: the render's own submit says so
         pass
 

@@ -98,7 +98,7 @@ def build_flat_bvh(lo, hi):
                 for a in range(3):
                     if scale[a] == 0.0:
                         continue
-                    b = min(int((0.5 * (plo[i, a] + phi[i, a]) - box[6 + a]) * scale[a]), BINS - 1)
+                    b = _bin_of(plo, phi, i, a, box, scale)
                     bin_n[a, b] += 1
                     bin_lo[a, b, 0] = min(bin_lo[a, b, 0], l0)
                     bin_lo[a, b, 1] = min(bin_lo[a, b, 1], l1)
@@ -150,7 +150,7 @@ def build_flat_bvh(lo, hi):
             _empty_box(right_box)
             i, j = start, end - 1
             while i <= j:
-                if min(int((0.5 * (plo[i, a] + phi[i, a]) - box[6 + a]) * scale[a]), BINS - 1) < best_bin:
+                if _bin_of(plo, phi, i, a, box, scale) < best_bin:
                     _grow(left_box, plo, phi, i)
                     i += 1
                 else:
@@ -186,6 +186,18 @@ def build_flat_bvh(lo, hi):
 
 
 @compiled()
+def _centre(plo, phi, i, a):
+    return 0.5 * (plo[i, a] + phi[i, a])
+
+
+@compiled()
+def _bin_of(plo, phi, i, a, box, scale):
+    """The bin along axis ``a`` of primitive ``i``'s centre, in the node whose centres' box is
+    ``box[6:12]`` (``scale``: bins per unit along each axis)."""
+    return min(int((_centre(plo, phi, i, a) - box[6 + a]) * scale[a]), BINS - 1)
+
+
+@compiled()
 def _empty_box(box):
     box[0:3] = np.inf
     box[3:6] = -np.inf
@@ -199,7 +211,7 @@ def _grow(box, plo, phi, i):
     for c in range(3):
         box[c] = min(box[c], plo[i, c])
         box[3 + c] = max(box[3 + c], phi[i, c])
-        centre = 0.5 * (plo[i, c] + phi[i, c])
+        centre = _centre(plo, phi, i, c)
         box[6 + c] = min(box[6 + c], centre)
         box[9 + c] = max(box[9 + c], centre)
 
