@@ -315,7 +315,7 @@ def test_memory_processes_disk_and_raw_output_are_limited_per_test(sandboxed):
     assert outcome["score"] == 0
 
 
-def test_function_seconds_is_for_all_groups_of_a_function_together():
+def test_function_seconds_is_for_all_groups_of_a_function_together(sandboxed):  # official grading: a safe sandbox
     from assign_support import submission
 
     slow = submission("slow", [("whitted/trace/optics.py", "    return d - 2.0 * dot(d, n)[:, None] * n\n",
