@@ -117,3 +117,21 @@ def test_plain_mode_says_the_network_is_not_cut():
     outcome = grade(made("antialiasing_accel")[0], "antialiasing_accel", sandbox="plain", unsafe_no_sandbox=True)
     assert outcome["score"] == 0 and outcome["isolation"]["mode"] == "plain"
     assert "network: NOT cut" in outcome["text"]
+
+
+def test_a_virtual_environment_inside_the_project_stays_visible_and_the_rest_is_covered(tmp_path, monkeypatch):
+    """Staff often make the venv inside their clone: the interpreter must stay visible to the child,
+    but the clone's other contents (the reference source, the tests) must still be covered."""
+    import sys
+
+    project = tmp_path / "clone"
+    venv = project / ".venv"
+    for folder in (venv / "bin", venv / "lib", project / "src" / "whitted", project / "tests"):
+        folder.mkdir(parents=True)
+    (project / "pyproject.toml").write_text("[project]\nname = 'whitted'\n")
+    monkeypatch.setattr(sys, "prefix", str(venv))
+    cover = default_cover([project])
+    assert str(project / "src") in cover and str(project / "tests") in cover and str(project / "pyproject.toml") in cover
+    assert str(project) not in cover and not any(c == str(venv) or c.startswith(str(venv) + "/") for c in cover)
+    # a folder that holds nothing the child needs is covered whole, not entry by entry
+    assert not any(c.startswith(str(project / "src") + "/") for c in cover)

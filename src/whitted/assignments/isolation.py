@@ -141,7 +141,11 @@ def project_of(package: Path) -> list[Path]:
 
 
 def default_cover(extra=()) -> list[str]:
-    """Paths the child must not see: the grader's package and project, the home folder's contents, ``extra``."""
+    """Paths the child must not see: the grader's package and project, the home folder's contents, ``extra``.
+
+    The interpreter, numpy and the temporary folder stay visible; a folder that holds one of them (a
+    virtual environment inside the project, Python under the home folder) is not covered whole but
+    replaced by its other contents, level by level down to what must stay."""
     import numpy as np
 
     keep = {Path(p).resolve() for p in (sys.prefix, sys.base_prefix, sys.executable, np.__file__, tempfile.gettempdir())}
@@ -150,17 +154,21 @@ def default_cover(extra=()) -> list[str]:
         paths += [package, *project_of(package)]
     home = Path.home()
     if home.is_dir() and home != Path("/"):
-        try:
-            paths += sorted(p for p in home.iterdir() if not p.is_symlink())
-        except OSError:
-            pass
+        paths.append(home)
     paths += [Path(p) for p in extra]
 
-    def needed(p: Path) -> bool:  # never cover the interpreter, numpy or the temp folder
-        p = p.resolve()
-        return any(k == p or p in k.parents for k in keep)
+    def coverable(p: Path) -> list[Path]:  # p itself, or (where it holds what must stay) its other contents
+        if p in keep:
+            return []
+        if not any(p in k.parents for k in keep):
+            return [p]
+        try:
+            children = sorted(c for c in p.iterdir() if not c.is_symlink())
+        except OSError:
+            return []
+        return [q for c in children for q in coverable(c.resolve())]
 
-    chosen = sorted({p.resolve() for p in paths if p.exists() and not needed(p)}, key=lambda p: len(p.parts))
+    chosen = sorted({q for p in paths if p.exists() for q in coverable(p.resolve())}, key=lambda p: len(p.parts))
     out: list[Path] = []
     for p in chosen:  # a path inside one already covered is hidden with it
         if not any(q in p.parents for q in out):
