@@ -26,6 +26,32 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
+# Gathering and scattering rows by an integer index array.  numpy's fancy indexing
+# ``a[index]`` on (N, 3) rows copies them three numbers at a time, and holds Python's
+# lock while it does; these helpers move the same bytes several times faster.
+
+
+def take_rows(a: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``a[index]``: the rows of an (N, ...) array at the integer indices ``index`` (numpy's ``take``)."""
+    return np.take(a, index, axis=0)
+
+
+def put_rows(out: np.ndarray, index: np.ndarray, values: np.ndarray) -> None:
+    """``out[index] = values`` for rows of an (N, k) array and integer indices: each row moved
+    as one item of k numbers (a view of the rows as single items), where the layout allows."""
+    values = np.asarray(values, dtype=out.dtype)
+    if out.ndim == 2 and out.flags.c_contiguous and values.shape == (len(index), out.shape[1]):
+        item = np.dtype((np.void, out.shape[1] * out.itemsize))
+        out.view(item).reshape(-1)[index] = np.ascontiguousarray(values).view(item).reshape(-1)
+    else:
+        out[index] = values
+
+
+def add_rows(out: np.ndarray, index: np.ndarray, values: np.ndarray) -> None:
+    """``out[index] += values`` for rows of an (N, k) array and integer indices without repeats."""
+    put_rows(out, index, take_rows(out, index) + values)
+
+
 def max_component(a: np.ndarray) -> np.ndarray:
     """The largest of the three components of each row of a (..., 3): the
     same numbers as ``np.max(a, axis=-1)``, without numpy's slow reduction

@@ -33,7 +33,7 @@ from whitted.errors import InputError
 from whitted.scene.model import Checker, ClassicMaterial, ImageTexture, Pattern, PhysicalMaterial, Scene
 from whitted.trace.lights import distance_falloff
 from whitted.trace.optics import fresnel_dielectric
-from whitted.vector import dot
+from whitted.vector import dot, take_rows
 
 
 @dataclass
@@ -79,7 +79,7 @@ class MaterialTable:
     def surface_color(self, mat: np.ndarray, q: np.ndarray, n_geom: np.ndarray) -> np.ndarray:
         """The colour C (classic) or reflectance rho (physical) at each hit: the
         material's own, or its checker texture evaluated at q (see model.Checker)."""
-        color = self.color[mat].astype(np.float64)
+        color = take_rows(self.color, mat).astype(np.float64)
         textured = np.flatnonzero(self.checker[mat])
         if len(textured):
             m = mat[textured]
@@ -166,9 +166,9 @@ class ClassicModel:
         if distance_falloff(arriving.light):
             I = I / arriving.dist[:, None] ** 2
         m = hit.mat[lit]
-        diffuse = t.kd[m][:, None] * C[lit] * I * cos
-        R = 2.0 * cos * hit.n[lit] - arriving.L
-        r_dot_v = np.maximum(0.0, dot(R, hit.v[lit]))
+        diffuse = t.kd[m][:, None] * take_rows(C, lit) * I * cos
+        R = 2.0 * cos * take_rows(hit.n, lit) - arriving.L
+        r_dot_v = np.maximum(0.0, dot(R, take_rows(hit.v, lit)))
         specular = t.ks[m][:, None] * I * (r_dot_v ** t.shininess[m])[:, None]
         return diffuse, specular
 
@@ -227,7 +227,7 @@ class PhysicalModel:
         falloff = 1.0 / dist ** 2 if arriving.from_point else np.ones(len(arriving.rows))
         if arriving.emitter_normal is not None:  # a patch of a spherical light: cosine at the emitter
             falloff = falloff * np.maximum(0.0, -dot(arriving.L, arriving.emitter_normal))
-        diffuse = C[arriving.rows] / np.pi * arriving.intensity * arriving.cos * falloff[:, None]
+        diffuse = take_rows(C, arriving.rows) / np.pi * arriving.intensity * arriving.cos * falloff[:, None]
         return diffuse, np.zeros_like(diffuse)
 
     def coefficients(self, hit) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

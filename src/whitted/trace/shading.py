@@ -19,7 +19,7 @@ from whitted.scene.model import Pattern
 from whitted.trace.lights import spot_falloff
 from whitted.trace.models import Incoming
 from whitted.trace.shadows import feeler, light_points, toward_light
-from whitted.vector import dot
+from whitted.vector import add_rows, dot, take_rows
 
 
 @dataclass
@@ -80,21 +80,21 @@ def light_at(ctx, hit, C: np.ndarray, light, use_feelers: bool, keys: np.ndarray
         if use_feelers:
             terms.feelers[candidates] += 1
             # "if (feeler ray from q toward L does not intersect the surface of any object before reaching L)"
-            at = position if position is None or position.ndim == 1 else position[candidates]
-            share, blocked_by = feeler(ctx, light, at, hit.q[candidates], hit.n[candidates])
+            at = position if position is None or position.ndim == 1 else take_rows(position, candidates)
+            share, blocked_by = feeler(ctx, light, at, take_rows(hit.q, candidates), take_rows(hit.n, candidates))
             blocker = terms.blocker[candidates]
             terms.blocker[candidates] = np.where(blocker < 0, blocked_by, blocker)
         lit, share = candidates[share > 0.0], share[share > 0.0]
         terms.passed[lit] += share / len(points)
-        L_lit = L[lit]
+        L_lit = take_rows(L, lit)
         # a spot light's share in this direction (1 for the other lights)
         intensity = np.broadcast_to(light.intensity, (len(lit), 3)) * (weight * share * spot_falloff(light, L_lit))[:, None]
-        normal = emitter_normal if emitter_normal is None or emitter_normal.ndim == 1 else emitter_normal[lit]
+        normal = emitter_normal if emitter_normal is None or emitter_normal.ndim == 1 else take_rows(emitter_normal, lit)
         arriving = Incoming(light, lit, L_lit, dist[lit], intensity, n_dot_l[lit][:, None], position is not None,
                             normal)
         diffuse, specular = model.from_light(hit, C, arriving)
-        terms.diffuse[lit] += diffuse
-        terms.specular[lit] += specular
+        add_rows(terms.diffuse, lit, diffuse)
+        add_rows(terms.specular, lit, specular)
     return terms
 
 

@@ -38,7 +38,7 @@ from whitted.trace.models import shading_model
 from whitted.trace.optics import offset_origin, reflect, refine_hit_points, refract
 from whitted.trace.recorder import NO_RECORDER, Recorder
 from whitted.trace.shading import local_color
-from whitted.vector import dot, max_component
+from whitted.vector import add_rows, dot, max_component, put_rows, take_rows
 
 STAGES = ("local", "shadows", "full")  # the lecture's three versions of the tracer
 
@@ -100,11 +100,12 @@ def first_point_of_intersection(ctx: TraceContext, p: np.ndarray, d: np.ndarray,
     with ctx.stats.intersecting():
         hits = ctx.intersector.first_hit(Query(p, d, stats=ctx.stats))
     rows = np.flatnonzero(hits.mask)
-    t, d_hit = hits.t[rows], d[rows]
+    t, d_hit = hits.t[rows], take_rows(d, rows)
     group, prim = hits.group[rows], hits.prim[rows]
-    q = p[rows] + t[:, None] * d_hit
+    p_hit = take_rows(p, rows)
+    q = p_hit + t[:, None] * d_hit
     if ctx.settings.ray_epsilon == "float64":  # the offset it spawns with needs q to float64 precision
-        q, t = refine_hit_points(ctx.groups, p[rows], d_hit, t, group, prim, q)
+        q, t = refine_hit_points(ctx.groups, p_hit, d_hit, t, group, prim, q)
     n_geom = np.empty_like(q)
     n_shade = np.empty_like(q)
     for g, shapes in enumerate(ctx.groups):  # one call per kind of shape
@@ -112,14 +113,16 @@ def first_point_of_intersection(ctx: TraceContext, p: np.ndarray, d: np.ndarray,
         if len(sel) == len(q):  # every hit on this kind of shape: no gathering
             n_geom[:], n_shade[:] = shapes.normals(q, prim)
         elif len(sel):
-            n_geom[sel], n_shade[sel] = shapes.normals(q[sel], prim[sel])
+            geometric, shading = shapes.normals(take_rows(q, sel), prim[sel])
+            put_rows(n_geom, sel, geometric)
+            put_rows(n_shade, sel, shading)
     # N faces the ray: N . d < 0 (contract); the ray enters where it meets the outward side
     entering = dot(n_geom, d_hit) < 0.0
     flip = np.where(entering, 1.0, -1.0)[:, None]
     n_geom, n_shade = n_geom * flip, n_shade * flip
     # an interpolated normal may lean away from the ray; keep it on the ray's side
-    away = dot(n_shade, d_hit) >= 0.0
-    n_shade[away] = n_geom[away]
+    away = np.flatnonzero(dot(n_shade, d_hit) >= 0.0)
+    put_rows(n_shade, away, take_rows(n_geom, away))
     obj = hits.obj[rows]
     hit = HitPoints(rows, q, n_shade, n_geom, entering, d_hit, -d_hit, t, obj,
                     ctx.material_of_object[obj], None if ids is None else ids[rows], group, prim,
@@ -152,7 +155,8 @@ def ray_tracer(ctx: TraceContext, p: np.ndarray, d: np.ndarray, depth: int, weig
     n = len(p)
     stage = ctx.settings.stage
     # if (ray from p along d does not intersect the surface of any object) return background
-    color = np.tile(ctx.background, (n, 1))
+    color = np.empty((n, 3))
+    color[:] = ctx.background
     hit = first_point_of_intersection(ctx, p, d, ids, keys)
     if eye:
         ctx.stats.rays["eye"] += n
@@ -163,8 +167,8 @@ def ray_tracer(ctx: TraceContext, p: np.ndarray, d: np.ndarray, depth: int, weig
     computed = local_color(ctx, hit, use_feelers=stage != "local")
     # the global component: reflection and transmission, while depth > 0
     if stage == "full":
-        computed += global_component(ctx, hit, depth, weight[hit.rows])
-    color[hit.rows] = computed
+        computed += global_component(ctx, hit, depth, take_rows(weight, hit.rows))
+    put_rows(color, hit.rows, computed)
     ctx.recorder.color(hit.ids, computed)
     return color
 
@@ -182,7 +186,8 @@ def global_component(ctx: TraceContext, hit: HitPoints, depth: int, weight: np.n
     d2, tir = d1.copy(), np.zeros(n, bool)  # d1 where nothing is transmitted: never traced
     transmits = max_component(coef_trans) > 0.0  # before the rule, which may move coefTrans away
     clear = np.flatnonzero(transmits)
-    d2[clear], tir[clear] = refract(hit.d[clear], hit.n[clear], eta[clear])
+    transmitted, tir[clear] = refract(take_rows(hit.d, clear), take_rows(hit.n, clear), eta[clear])
+    put_rows(d2, clear, transmitted)
     ctx.model.total_internal_reflection(d1, d2, coef_refl, coef_trans, tir)  # each model has its rule
 
     spawned = []  # (kind, rows of the hits, origins, directions, coefficients, path weights, keys)
@@ -203,11 +208,11 @@ def global_component(ctx: TraceContext, hit: HitPoints, depth: int, weight: np.n
         ctx.stats.rays[kind] += len(rows)
         # the ray starts just off the surface on the side it leaves by: the normal's side for
         # a reflection (a total internal reflection too), the far side for a transmission
-        n_rows = hit.n[rows]
+        n_rows = take_rows(hit.n, rows)
         leaves_by = n_rows if kind == "reflected" else np.where(tir[rows, None], n_rows, -n_rows)
         branch = REFLECTED if kind == "reflected" else TRANSMITTED
-        origins = offset_origin(hit.q[rows], leaves_by, ctx.settings.ray_epsilon)
-        spawned.append((kind, rows, origins, dirs[rows], coef[rows], path_weight[rows],
+        origins = offset_origin(take_rows(hit.q, rows), leaves_by, ctx.settings.ray_epsilon)
+        spawned.append((kind, rows, origins, take_rows(dirs, rows), take_rows(coef, rows), take_rows(path_weight, rows),
                         child_keys(keys_or_index(hit.keys, n)[rows], branch)))
 
     computed = np.zeros((n, 3))
@@ -228,6 +233,6 @@ def global_component(ctx: TraceContext, hit: HitPoints, depth: int, weight: np.n
     # each spawned ray's colour, times its coefficient, added to the hit it came from
     start = 0
     for _, rows, _, _, coef, _, _ in spawned:  # reflected, then transmitted
-        computed[rows] += coef * colours[start:start + len(rows)]
+        add_rows(computed, rows, coef * colours[start:start + len(rows)])
         start += len(rows)
     return computed
