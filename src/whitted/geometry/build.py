@@ -64,6 +64,15 @@ def _flat_enough(area2: np.ndarray, size2: np.ndarray) -> np.ndarray:
     return area2 > DEGENERATE_EPS * size2
 
 
+def nondegenerate_triangles(v0: np.ndarray, v1: np.ndarray, v2: np.ndarray) -> np.ndarray:
+    """Which triangles (corners (n, 3) each) the tracer keeps: (twice) the area not negligible
+    against the longest edge squared."""
+    e01, e12, e20 = v1 - v0, v2 - v1, v0 - v2
+    area2 = norm(cross(e01, v2 - v0))
+    longest2 = np.maximum(np.maximum(dot(e01, e01), dot(e12, e12)), dot(e20, e20))
+    return _flat_enough(area2, longest2)
+
+
 class _Collector:
     """Per-kind lists of primitive data, with the object each primitive belongs to."""
 
@@ -148,11 +157,7 @@ class _Collector:
         uvs = np.concatenate([t[6] for t in self.triangles])
         given = dot(normals, normals) > 0.0  # (P, 3): a zero vertex normal makes its triangle shade flat
         smooth &= given[:, 0] & given[:, 1] & given[:, 2]
-        # Drop zero-area triangles (relative to their longest edge).
-        e01, e12, e20 = v1 - v0, v2 - v1, v0 - v2
-        area2 = norm(cross(e01, v2 - v0))
-        longest2 = np.maximum(np.maximum(dot(e01, e01), dot(e12, e12)), dot(e20, e20))
-        keep = _flat_enough(area2, longest2)
+        keep = nondegenerate_triangles(v0, v1, v2)  # zero-area triangles dropped
         if keep.all():  # the usual mesh: no copies
             return TriangleGroup(v0, v1, v2, index, normals, smooth, uvs)
         return TriangleGroup(v0[keep], v1[keep], v2[keep], index[keep], normals[keep], smooth[keep], uvs[keep])

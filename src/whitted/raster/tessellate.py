@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from whitted.geometry.box import BoxGroup
-from whitted.geometry.build import DEGENERATE_EPS, compile_shapes
+from whitted.geometry.build import compile_shapes, nondegenerate_triangles
 from whitted.geometry.cone import ConeGroup
 from whitted.geometry.disk import DiskGroup, RectangleGroup
 from whitted.geometry.plane import PlaneGroup
@@ -136,13 +136,9 @@ def _grid_triangles(points, normals):
 
 
 def _keep_nondegenerate(mesh: TriangleMesh) -> TriangleMesh:
-    """Drop triangles with (twice) the area below DEGENERATE_EPS times their
-    longest edge squared, the ray tracer's rule."""
+    """Drop the triangles the ray tracer drops (geometry.build.nondegenerate_triangles)."""
     p = mesh.positions
-    e = [p[:, 1] - p[:, 0], p[:, 2] - p[:, 1], p[:, 0] - p[:, 2]]
-    area2 = np.linalg.norm(cross(e[0], -e[2]), axis=1)
-    longest2 = np.maximum(np.maximum(dot(e[0], e[0]), dot(e[1], e[1])), dot(e[2], e[2]))
-    return mesh.take(np.flatnonzero(area2 > DEGENERATE_EPS * longest2))
+    return mesh.take(np.flatnonzero(nondegenerate_triangles(p[:, 0], p[:, 1], p[:, 2])))
 
 
 def sphere_triangles(centers, radii, obj, resolution: int = DEFAULT_RESOLUTION) -> TriangleMesh:
