@@ -243,9 +243,22 @@ def section_engine(args) -> None:
         while workers_starting():  # this process may have traced it all while they started
             time.sleep(0.05)
     for label, scene, aa in cases:
-        _render_with(scene, "compiled", aa)  # warm: the kernels' compile or cache load, the BVH build
-        # the best of 3, as Mitsuba's warm time is its best call: the machine's load moves both
-        stats, seconds, pattern = min((_render_with(scene, "compiled", aa) for _ in range(3)), key=lambda r: r[1])
+        _, _, pattern = _render_with(scene, "compiled", aa)  # warm: the kernels' compile or cache load, the BVH build
+        warm_call = None
+        if not args.no_mitsuba:
+            from whitted.reference.bench import mitsuba_caller
+
+            warm_call, _ = mitsuba_caller(scene, pattern)
+            warm_call()  # its first call: Dr.Jit's compile (or cache load)
+        # the best of 3 of each, ours and Mitsuba's calls alternating: the machine's speed moves in phases
+        runs, warm_times, pooled_runs = [], [], []
+        for _ in range(3):
+            runs.append(_render_with(scene, "compiled", aa))
+            if warm_call is not None:
+                warm_times.append(warm_call())
+            if cores > 1:
+                pooled_runs.append(_render_with(scene, "compiled", aa, cores)[1])
+        stats, seconds, pattern = min(runs, key=lambda r: r[1])
         rays = total_rays(stats)
         numpy_isect = numpy_s = ratio = ""
         if not args.no_numpy:
@@ -254,13 +267,11 @@ def section_engine(args) -> None:
             ratio = f"{n_stats.intersect_seconds / max(stats.intersect_seconds, 1e-9):>6.1f}x"
         pooled = ""
         if cores > 1:
-            pooled_seconds = min(_render_with(scene, "compiled", aa, cores)[1] for _ in range(3))
+            pooled_seconds = min(pooled_runs)
             pooled = f"{pooled_seconds:>9.2f}"
         mitsuba = ours = ours_pooled = ""
-        if not args.no_mitsuba:
-            from whitted.reference.bench import mitsuba_timing
-
-            warm = mitsuba_timing(scene, pattern, repeat=3)["warm_seconds"]  # its best of 3 warm calls
+        if warm_times:
+            warm = min(warm_times)  # its best of 3 warm calls
             mitsuba, ours = f"{warm:>9.3f}", f"{seconds / warm:>6.1f}x"
             ours_pooled = f"{pooled_seconds / warm:>6.1f}x" if pooled else ""
         print(f"{label:<24} {rays:>10,} {numpy_isect:>11} {stats.intersect_seconds:>11.2f}s {ratio:>7} "

@@ -6,6 +6,7 @@ pixel-centre rays (or a given pattern's) with the ``whitted`` integrator,
 (or loading the kernels from its cache in ``~/.drjit``), the later ones are
 warm.  Both are reported, with the rays per second of the warm run
 (eye rays only: Mitsuba does not count its secondary and shadow rays).
+:func:`mitsuba_caller` gives one warm call at a time, to alternate with one's own.
 
     from whitted.reference.bench import mitsuba_timing
     t = mitsuba_timing(scene)           # {'variant', 'rays', 'first_seconds', 'warm_seconds', ...}
@@ -20,11 +21,13 @@ from whitted.sampling.patterns import SamplePattern, pixel_centres
 from whitted.scene.model import Scene
 
 
-def mitsuba_timing(scene: Scene, pattern: SamplePattern | None = None, repeat: int = 3) -> dict:
-    """Mitsuba's seconds for the scene's rays: scene build, first call, best warm call."""
+def mitsuba_caller(scene: Scene, pattern: SamplePattern | None = None):
+    """Mitsuba's scene for the scene's pixel-centre rays (or a given pattern's), built once,
+    and a function that evaluates those rays once and returns its seconds; also the build's
+    seconds.  A benchmark may then alternate Mitsuba's calls with its own renders, so that
+    both meet the machine in the same state."""
     from whitted.reference.convert import mitsuba_scene
     from whitted.reference.evaluate import mitsuba_radiance
-    from whitted.reference.variant import variant_info
     from whitted.trace.render import pattern_rays
 
     s = scene.settings
@@ -33,11 +36,22 @@ def mitsuba_timing(scene: Scene, pattern: SamplePattern | None = None, repeat: i
     start = time.perf_counter()
     ms = mitsuba_scene(scene)
     build = time.perf_counter() - start
-    times = []
-    for _ in range(max(1, repeat) + 1):
+
+    def call() -> float:
         t: dict = {}
         mitsuba_radiance(ms, origins, directions, timing=t)
-        times.append(t["seconds"])
+        return t["seconds"]
+
+    return call, build
+
+
+def mitsuba_timing(scene: Scene, pattern: SamplePattern | None = None, repeat: int = 3) -> dict:
+    """Mitsuba's seconds for the scene's rays: scene build, first call, best warm call."""
+    from whitted.reference.variant import variant_info
+
+    pattern = pattern or pixel_centres(scene.settings.width, scene.settings.height)
+    call, build = mitsuba_caller(scene, pattern)
+    times = [call() for _ in range(max(1, repeat) + 1)]
     warm = min(times[1:])
     return {
         "variant": variant_info().variant,
