@@ -122,6 +122,7 @@ def test_plain_mode_says_the_network_is_not_cut():
 def test_a_virtual_environment_inside_the_project_stays_visible_and_the_rest_is_covered(tmp_path, monkeypatch):
     """Staff often make the venv inside their clone: the interpreter must stay visible to the child,
     but the clone's other contents (the reference source, the tests) must still be covered."""
+    import site
     import sys
 
     project = tmp_path / "clone"
@@ -129,9 +130,14 @@ def test_a_virtual_environment_inside_the_project_stays_visible_and_the_rest_is_
     for folder in (venv / "bin", venv / "lib", project / "src" / "whitted", project / "tests"):
         folder.mkdir(parents=True)
     (project / "pyproject.toml").write_text("[project]\nname = 'whitted'\n")
+    user_site = project / ".local" / "lib" / "python3" / "site-packages"  # a user site: its packages stay whole
+    for folder in (user_site / "somepackage", project / ".local" / "share"):
+        folder.mkdir(parents=True)
     monkeypatch.setattr(sys, "prefix", str(venv))
+    monkeypatch.setattr(site, "getusersitepackages", lambda: str(user_site))
     cover = default_cover([project])
     assert str(project / "src") in cover and str(project / "tests") in cover and str(project / "pyproject.toml") in cover
     assert str(project) not in cover and not any(c == str(venv) or c.startswith(str(venv) + "/") for c in cover)
+    assert str(project / ".local" / "share") in cover and not any(c.startswith(str(user_site)) for c in cover)
     # a folder that holds nothing the child needs is covered whole, not entry by entry
     assert not any(c.startswith(str(project / "src") + "/") for c in cover)

@@ -7,7 +7,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra.numpy import array_shapes, arrays
 
-from whitted.vector import cross, max_component, normalize
+from whitted.vector import add_rows, cross, max_component, normalize, put_rows, take_rows
 
 FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
 
@@ -62,3 +62,25 @@ def test_normalize_is_the_formula_to_the_bit(data):
     assert got.shape == expected.shape and got.dtype == expected.dtype
     bits = np.int64 if dtype == np.float64 else np.int32
     assert np.array_equal(got.view(bits), expected.view(bits))  # NaN payloads and signed zeros too
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.data())
+def test_rows_taken_put_and_added_by_index_are_fancy_indexings_to_the_bit(data):
+    n, k = data.draw(st.integers(1, 12)), data.draw(st.sampled_from([1, 2, 3, 4]))
+    a = data.draw(rows((n, k)))
+    index = np.array(data.draw(st.lists(st.integers(0, n - 1), unique=True, max_size=n)), dtype=np.int64)
+    values = data.draw(rows((len(index), k)))
+    assert np.array_equal(take_rows(a, index).view(np.int64), a[index].view(np.int64))
+    expected, got = a.copy(), a.copy()
+    expected[index] = values
+    put_rows(got, index, values)
+    assert np.array_equal(got.view(np.int64), expected.view(np.int64))
+    expected, got = a.copy(), a.copy()
+    with np.errstate(all="ignore"):
+        expected[index] += values
+        add_rows(got, index, values)
+    assert np.array_equal(got.view(np.int64), expected.view(np.int64))
+    strided = np.zeros((n, 2 * k))[:, ::2]  # not contiguous: the plain assignment
+    put_rows(strided, index, values)
+    assert np.array_equal(strided[index].view(np.int64), values.view(np.int64))

@@ -143,12 +143,17 @@ def project_of(package: Path) -> list[Path]:
 def default_cover(extra=()) -> list[str]:
     """Paths the child must not see: the grader's package and project, the home folder's contents, ``extra``.
 
-    The interpreter, numpy and the temporary folder stay visible; a folder that holds one of them (a
-    virtual environment inside the project, Python under the home folder) is not covered whole but
-    replaced by its other contents, level by level down to what must stay."""
+    The interpreter, its site-packages folders (numpy and what else the child imports), and the
+    temporary folder stay visible; a folder that holds one of them (a virtual environment inside the
+    project, Python or a user site under the home folder) is not covered whole but replaced by its
+    other contents, level by level down to what must stay."""
+    import site
+
     import numpy as np
 
-    keep = {Path(p).resolve() for p in (sys.prefix, sys.base_prefix, sys.executable, np.__file__, tempfile.gettempdir())}
+    sites = [*getattr(site, "getsitepackages", list)(), site.getusersitepackages()]
+    keep = {Path(p).resolve() for p in (sys.prefix, sys.base_prefix, sys.executable, Path(np.__file__).parent,
+                                        tempfile.gettempdir(), *sites)}
     paths = []
     for package in reference_copies():
         paths += [package, *project_of(package)]
