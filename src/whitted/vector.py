@@ -40,7 +40,7 @@ def put_rows(out: np.ndarray, index: np.ndarray, values: np.ndarray) -> None:
     """``out[index] = values`` for rows of an (N, k) array and integer indices: each row moved
     as one item of k numbers (a view of the rows as single items), where the layout allows."""
     values = np.asarray(values, dtype=out.dtype)
-    if out.ndim == 2 and out.flags.c_contiguous and values.shape == (len(index), out.shape[1]):
+    if out.ndim == 2 and out.shape[1] and out.flags.c_contiguous and values.shape == (len(index), out.shape[1]):
         item = np.dtype((np.void, out.shape[1] * out.itemsize))
         out.view(item).reshape(-1)[index] = np.ascontiguousarray(values).view(item).reshape(-1)
     else:
