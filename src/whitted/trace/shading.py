@@ -89,7 +89,9 @@ def light_at(ctx, hit, C: np.ndarray, light, use_feelers: bool, keys: np.ndarray
         L_lit = take_rows(L, lit)
         # a spot light's share in this direction (1 for the other lights)
         intensity = np.broadcast_to(light.intensity, (len(lit), 3)) * (weight * share * spot_falloff(light, L_lit))[:, None]
-        normal = emitter_normal if emitter_normal is None or emitter_normal.ndim == 1 else take_rows(emitter_normal, lit)
+        normal = emitter_normal
+        if normal is not None and normal.ndim == 2:  # one per hit: the lit ones
+            normal = take_rows(normal, lit)
         arriving = Incoming(light, lit, L_lit, dist[lit], intensity, n_dot_l[lit][:, None], position is not None,
                             normal)
         diffuse, specular = model.from_light(hit, C, arriving)

@@ -121,8 +121,8 @@ def first_point_of_intersection(ctx: TraceContext, p: np.ndarray, d: np.ndarray,
     flip = np.where(entering, 1.0, -1.0)[:, None]
     n_geom, n_shade = n_geom * flip, n_shade * flip
     # an interpolated normal may lean away from the ray; keep it on the ray's side
-    away = np.flatnonzero(dot(n_shade, d_hit) >= 0.0)
-    put_rows(n_shade, away, take_rows(n_geom, away))
+    away = dot(n_shade, d_hit) >= 0.0
+    n_shade[away] = n_geom[away]
     obj = hits.obj[rows]
     hit = HitPoints(rows, q, n_shade, n_geom, entering, d_hit, -d_hit, t, obj,
                     ctx.material_of_object[obj], None if ids is None else ids[rows], group, prim,
@@ -155,8 +155,7 @@ def ray_tracer(ctx: TraceContext, p: np.ndarray, d: np.ndarray, depth: int, weig
     n = len(p)
     stage = ctx.settings.stage
     # if (ray from p along d does not intersect the surface of any object) return background
-    color = np.empty((n, 3))
-    color[:] = ctx.background
+    color = np.tile(ctx.background, (n, 1))
     hit = first_point_of_intersection(ctx, p, d, ids, keys)
     if eye:
         ctx.stats.rays["eye"] += n
@@ -167,8 +166,8 @@ def ray_tracer(ctx: TraceContext, p: np.ndarray, d: np.ndarray, depth: int, weig
     computed = local_color(ctx, hit, use_feelers=stage != "local")
     # the global component: reflection and transmission, while depth > 0
     if stage == "full":
-        computed += global_component(ctx, hit, depth, take_rows(weight, hit.rows))
-    put_rows(color, hit.rows, computed)
+        computed += global_component(ctx, hit, depth, weight[hit.rows])
+    color[hit.rows] = computed
     ctx.recorder.color(hit.ids, computed)
     return color
 
@@ -212,7 +211,7 @@ def global_component(ctx: TraceContext, hit: HitPoints, depth: int, weight: np.n
         leaves_by = n_rows if kind == "reflected" else np.where(tir[rows, None], n_rows, -n_rows)
         branch = REFLECTED if kind == "reflected" else TRANSMITTED
         origins = offset_origin(take_rows(hit.q, rows), leaves_by, ctx.settings.ray_epsilon)
-        spawned.append((kind, rows, origins, take_rows(dirs, rows), take_rows(coef, rows), take_rows(path_weight, rows),
+        spawned.append((kind, rows, origins, *(take_rows(a, rows) for a in (dirs, coef, path_weight)),
                         child_keys(keys_or_index(hit.keys, n)[rows], branch)))
 
     computed = np.zeros((n, 3))
