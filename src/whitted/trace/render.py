@@ -45,8 +45,9 @@ RAYS_PER_BUNDLE = 1 << 15  # fewer rays than this are traced in this process, wh
 BUNDLES_PER_WORKER = 4  # with several workers: this many bundles each, so none waits long for the last,
 MIN_BUNDLE = 1024  # of at least this many rays (a bundle's fixed cost: a few dozen numpy calls per level)
 THREAD_BUNDLE = 1 << 14  # a bundle traced beside others in threads has at least this many rays: a smaller
-# one spends more of its time in Python itself, which runs one thread at a time (below 2^15 eye rays one
-# bundle walks its rays on all cores instead: 160x120 and 200x200 were faster so, 320x240 the same)
+# one spends more of its time in Python itself, which runs one thread at a time (below threads x this many
+# eye rays, 2^15 on two cores, one bundle walks its rays on all cores instead: 160x120 and 200x200 were
+# faster so on two cores, 320x240 the same)
 # what the worker server imports once, so that every worker forked from it starts with it: the main
 # module (the default's), the tracer, and the compiled kernels (loaded last: see accel/engine/warm.py)
 WORKER_PRELOAD = ["__main__", "whitted.trace.render", "whitted.accel.engine.warm"]
