@@ -1,8 +1,9 @@
 """The compiled engine (whitted.accel.engine): the brute-force image, to the bit.
 
 * every reference scene and SPD file under every setting of the golden table
-  (tests/trace/golden_renders.json, the numpy tracer's bytes before the
-  restructuring) renders with the engine to the same bytes and ray counts;
+  (tests/trace/golden.py: the numpy tracer's bytes before the restructuring,
+  under this CPU's numpy math) renders with the engine to the same bytes and
+  ray counts;
 * on random rays, first hits (t, group, primitive, object) and blocked-or-not
   equal brute force's for every kind of primitive the walk knows, both sphere
   tests and both polygon tests;
@@ -14,7 +15,6 @@
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 from pathlib import Path
@@ -34,8 +34,8 @@ sys.path.insert(0, str(ROOT / "tests" / "trace"))
 import golden  # noqa: E402
 
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason=kernels.REASON)
-GOLDEN = json.loads((ROOT / "tests" / "trace" / "golden_renders.json").read_text())
-FILES = sorted({key.split(":")[0] for key in GOLDEN})
+GOLDEN = golden.golden_table()
+FILES = golden.table_scenes()
 SAME = ("sha256", "rays", "events", "eye_hits", "mean")  # the counters of tests and nodes are the structure's own
 
 
@@ -51,6 +51,8 @@ def _engine(groups):
 @pytest.mark.parametrize("name", FILES)
 def test_engine_renders_the_golden_bytes(name, monkeypatch):
     monkeypatch.delenv("WHITTED_ENGINE", raising=False)
+    if GOLDEN is None:
+        pytest.skip(golden.no_table_reason())
     folder, file = name.split("/")
     if folder == "spd":
         if not golden.SPD.is_dir():

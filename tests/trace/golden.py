@@ -1,10 +1,20 @@
 """Small renders of every reference scene and SPD file under the settings
 that select different code paths, summarised by a hash of the exact float64
-radiance and the ray counts.  ``golden_renders.json`` holds them as rendered
-at commit 92c40e5, before the trace/accel restructuring (issue 14); the test
-``test_golden.py`` renders them again and asks for the same bytes.
+radiance and the ray counts.  The tables hold them as rendered at commit
+92c40e5, before the trace/accel restructuring (issue 14), the sampled soft
+shadows at b553e29 (their jitter seeded from ray keys: meant to change); the
+test ``test_golden.py`` renders them again and asks for the same bytes.
 
-Regenerate (only when an image is *meant* to change):
+The exact bytes follow numpy's elementary functions (power, exp, arctan2,
+...), whose implementation numpy picks by the CPU: with AVX-512 on x86-64 it
+runs vectorised ones that differ from the C library's in the last bit now and
+then.  So there is one table per such "math" (:data:`TABLES`, keyed by
+:func:`math_fingerprint`), each made under it from those two commits; where
+none matches, the tests skip and say so.
+
+Regenerate (only when an image is *meant* to change), in a checkout of the
+commit, with this file copied in; ``NPY_DISABLE_CPU_FEATURES="AVX512_ICL X86_V4"``
+(numpy 2.4) gives the table of a CPU without AVX-512 on one with it:
 ``PYTHONPATH=src WHITTED_SPD=reference_scenes/spd python3 tests/trace/golden.py tests/trace/golden_renders.json``
 """
 
@@ -22,6 +32,11 @@ ROOT = Path(__file__).resolve().parents[2]
 REFERENCE_SCENES = ROOT / "reference_scenes"
 SPD = Path(os.environ.get("WHITTED_SPD", ROOT / "reference_scenes" / "spd"))
 BIG = {"balls_default", "teapot_default"}
+# math_fingerprint() -> the table made under that math
+TABLES = {
+    "43c2ac07567d73e6": "golden_renders.json",  # numpy 2.4's own loops and the C library (x86-64 without AVX-512)
+    "dc220a35f55a84ee": "golden_renders_avx512.json",  # numpy 2.4 on x86-64 with AVX-512 (its vectorised functions)
+}
 
 # name -> (settings changes, antialiasing); every path through trace/ and accel/
 VARIANTS = {
@@ -43,6 +58,36 @@ VARIANTS = {
     "supersample": ({}, "supersample:2:jitter"),
 }
 SPD_VARIANTS = ("default", "local", "fake", "transparent")
+
+
+def math_fingerprint() -> str:
+    """A hash of numpy's elementary functions on fixed arguments, as this process computes them."""
+    x = np.linspace(0.01, 0.99, 997)
+    values = (x ** 7.3, x ** 20.0, np.exp(x), np.log(x), np.log2(x), np.exp2(x), np.expm1(x), np.log1p(x),
+              np.sin(x), np.cos(x), np.tan(x), np.arcsin(x), np.arccos(x), np.arctan(x), np.arctan2(x, 1.0 - x),
+              np.sinh(x), np.tanh(x), np.cbrt(x))
+    return hashlib.sha256(b"".join(v.tobytes() for v in values)).hexdigest()[:16]
+
+
+def golden_table() -> dict | None:
+    """The golden renders made under this process's math (None: no table was)."""
+    name = TABLES.get(math_fingerprint())
+    return None if name is None else tables()[name]
+
+
+def tables() -> dict[str, dict]:
+    """Every table, by file name."""
+    return {name: json.loads((Path(__file__).parent / name).read_text()) for name in TABLES.values()}
+
+
+def table_scenes() -> list[str]:
+    """The scenes the tables hold (each the same keys: test_golden checks)."""
+    return sorted({key.split(":")[0] for key in tables()["golden_renders.json"]})
+
+
+def no_table_reason() -> str:
+    return (f"no golden table was made under this machine's numpy math (fingerprint {math_fingerprint()}, "
+            f"numpy {np.__version__}); see tests/trace/golden.py on making one")
 
 
 def scene_files() -> list[Path]:

@@ -1,18 +1,25 @@
 """Restructuring keeps behaviour: every reference scene and SPD file, under
 each setting that takes its own path through trace/ and accel/, renders to
 the very bytes (and ray counts) it rendered to at commit 92c40e5, before
-the restructuring of issue 14 (``golden.py`` made ``golden_renders.json``)."""
-
-import json
-from pathlib import Path
+the restructuring of issue 14 (``golden.py`` made the tables, one per CPU's
+numpy math)."""
 
 import pytest
 
 import golden
 from conftest import SPD
 
-GOLDEN = json.loads((Path(__file__).parent / "golden_renders.json").read_text())
-FILES = sorted({key.split(":")[0] for key in GOLDEN})
+GOLDEN = golden.golden_table()
+FILES = golden.table_scenes()
+
+
+def test_every_table_holds_the_same_renders():
+    tables = list(golden.tables().values())
+    assert all(t.keys() == tables[0].keys() for t in tables)
+    # the maths differ in a few renders only: the same rays and counts everywhere
+    for key in tables[0]:
+        assert all({k: v for k, v in t[key].items() if k not in ("sha256", "mean")}
+                   == {k: v for k, v in tables[0][key].items() if k not in ("sha256", "mean")} for t in tables), key
 
 
 @pytest.mark.parametrize("name", FILES)
@@ -20,6 +27,8 @@ def test_same_bytes_as_before_the_restructuring(name, monkeypatch):
     # the numpy path, whose counters (tests, nodes) the table holds; the compiled
     # engine's bytes are held to the same table in tests/accel/test_engine.py
     monkeypatch.setenv("WHITTED_ENGINE", "numpy")
+    if GOLDEN is None:
+        pytest.skip(golden.no_table_reason())
     folder, file = name.split("/")
     if folder == "spd":
         if not SPD.is_dir():
