@@ -31,7 +31,7 @@ from whitted import kernels
 from whitted.accel.core import PrimitiveTable
 from whitted.accel.interface import Hits, Query
 from whitted.accel.engine import kinds
-from whitted.accel.engine.kinds import BOX_TESTS, KINDS, NO_HIT, NODES_VISITED, PARALLEL_RAYS, RAYS_PER_TASK
+from whitted.accel.engine.kinds import BOX_TESTS, DATA, KINDS, NO_HIT, NODES_VISITED, PARALLEL_RAYS, RAYS_PER_TASK
 
 
 def _kind_codes(group):
@@ -80,21 +80,6 @@ def unsupported(groups) -> str:
     return ""
 
 
-# the arrays the walk reads, in the order of ``data`` in walk.hit_one: (kind, group attribute, empty shape, dtype)
-DATA = (
-    ("sphere", "centers", (0, 3), np.float64), ("sphere", "radii", (0,), np.float64),
-    ("triangle", "v0", (0, 3), np.float64), ("triangle", "v1", (0, 3), np.float64),
-    ("triangle", "v2", (0, 3), np.float64),
-    ("plane", "plane_normals", (0, 3), np.float64), ("plane", "offsets", (0,), np.float64),
-    ("polygon", "plane_normals", (0, 3), np.float64), ("polygon", "offsets", (0,), np.float64),
-    ("polygon", "axes", (0, 2), np.int64), ("polygon", "vertices_2d", (0, 3, 2), np.float64),
-    ("polygon", "counts", (0,), np.int64), ("polygon", "band_start", (0,), np.int64),
-    ("polygon", "band_v", (0, 3), np.float64), ("polygon", "band_table", (0,), np.int64),
-    ("box", "lo", (0, 3), np.float64), ("box", "hi", (0, 3), np.float64),
-    ("cone", "bases", (0, 3), np.float64), ("cone", "axes", (0, 3), np.float64),
-    ("cone", "heights", (0,), np.float64), ("cone", "base_radii", (0,), np.float64),
-    ("cone", "slopes", (0,), np.float64),
-)
 # arrays of DATA whose entries index another of them (-1: none): shifted when levels are concatenated
 POINTERS = {("polygon", "band_start"): ("polygon", "band_table")}
 

@@ -34,8 +34,8 @@ import numpy as np
 
 from whitted import kernels
 from whitted.accel.core import PrimitiveTable
-from whitted.accel.engine import DATA, POINTERS, CompiledBVH, unsupported, walk_in_parallel
-from whitted.accel.engine.kinds import BOX_TESTS, INSTANCE_TESTS, KINDS, NO_HIT, NODES_VISITED, RAYS_PER_TASK
+from whitted.accel.engine import POINTERS, CompiledBVH, unsupported, walk_in_parallel
+from whitted.accel.engine.kinds import BOX_TESTS, DATA, INSTANCE_TESTS, KINDS, NO_HIT, NODES_VISITED, RAYS_PER_TASK
 from whitted.accel.interface import Hits, Query
 from whitted.geometry.instance import InstanceGroup
 

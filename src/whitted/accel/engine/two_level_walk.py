@@ -38,8 +38,9 @@ def _into_instance(row, e, o, d, t_min, bound, any_hit, entry_level, entry_inver
     counts[row, INSTANCE_TESTS] += 1
     level = entry_level[e]
     tree, planes = _level(ranges, nodes, unbounded, level)
-    t, g = _walk(row, o2, d2, t_min, bound, any_hit, tree, planes, kind, local, data, stack_node, stack_t, scratch,
-                 counts)
+    node_lo, node_hi, node_first, node_count, order = tree
+    t, g = _walk(row, o2, d2, t_min, bound, any_hit, node_lo, node_hi, node_first, node_count, order, planes, kind,
+                 local, data, stack_node, stack_t, scratch, counts)
     if g == NO_HIT:
         return t, g
     return t, g - ranges[level, 6]
@@ -68,9 +69,9 @@ def _walk_two_level(row, o, d, t_min, bound, any_hit, top, top_unbounded, entry_
                     counts):
     """One ray: (t, scene gid, member gid or -1) of its nearest hit before
     ``bound``, or for a feeler of the first blocker found."""
-    tree, planes = _level(ranges, nodes, unbounded, 0)
-    best_t, best_g = _walk(row, o, d, t_min, bound, any_hit, tree, planes, kind, local, data, stack_node, stack_t,
-                           scratch, counts)
+    (lo0, hi0, first0, count0, order0), planes = _level(ranges, nodes, unbounded, 0)  # level 0: the scene's own
+    best_t, best_g = _walk(row, o, d, t_min, bound, any_hit, lo0, hi0, first0, count0, order0, planes, kind, local,
+                           data, stack_node, stack_t, scratch, counts)
     best_m = -1
     if any_hit and best_g != NO_HIT:
         return best_t, best_g, best_m

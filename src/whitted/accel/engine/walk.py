@@ -14,8 +14,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from whitted.accel.engine.kinds import (BOX, BOX_TESTS, CONE, KINDS, NO_HIT, NODES_VISITED, PLANE, POLYGON_ANGLE_SUM,
-                                        POLYGON_CROSSING, RAYS_PER_TASK, SPHERE_GEOMETRIC, SPHERE_QUADRATIC, TRIANGLE)
+from whitted.accel.engine.kinds import (BOX, BOX_HI, BOX_LO, BOX_TESTS, CONE, CONE_AXES, CONE_BASE_RADII, CONE_BASES,
+                                        CONE_HEIGHTS, CONE_SLOPES, KINDS, NO_HIT, NODES_VISITED, PLANE, PLANE_NORMALS,
+                                        PLANE_OFFSETS, POLYGON_ANGLE_SUM, POLYGON_AXES, POLYGON_BAND_START,
+                                        POLYGON_BAND_TABLE, POLYGON_BAND_V, POLYGON_COUNTS, POLYGON_CROSSING,
+                                        POLYGON_NORMALS, POLYGON_OFFSETS, POLYGON_VERTICES, RAYS_PER_TASK,
+                                        SPHERE_CENTERS, SPHERE_GEOMETRIC, SPHERE_QUADRATIC, SPHERE_RADII, TRIANGLE,
+                                        TRIANGLE_V0, TRIANGLE_V1, TRIANGLE_V2)
 from whitted.geometry.box import hit_distance_box
 from whitted.geometry.cone import hit_distance_cone
 from whitted.geometry.plane import hit_distance_plane
@@ -46,39 +51,43 @@ def _row(a, k):
 def hit_one(kind, k, o, d, t_min, data, scratch):
     """t of ray (o, d) with primitive k of its kind, by the geometry routine (inf: no hit).
 
-    ``scratch`` (3, 3): room for the routines that index their vectors
-    (``v[..., axis]``) and so take small arrays rather than tuples."""
-    (sph_c, sph_r, tri_v0, tri_v1, tri_v2, pl_n, pl_d, pg_n, pg_d, pg_axes, pg_v2d, pg_count, pg_band_start,
-     pg_band_v, pg_band_table, box_lo, box_hi, cone_base, cone_axis, cone_height, cone_r0, cone_slope) = data
+    ``data``: the kinds' arrays (kinds.DATA), each picked where it is used,
+    ``data[SPHERE_RADII][k]``, rather than unpacked: numba counts a
+    reference for each array a variable holds, and those counts, taken and
+    dropped at every test, cost a third of the walk's time.  ``scratch``
+    (3, 3): room for the routines that index their vectors (``v[..., axis]``)
+    and so take small arrays rather than tuples."""
     if kind == SPHERE_QUADRATIC:
-        return hit_distance_quadratic(o, d, _row(sph_c, k), sph_r[k], t_min)
+        return hit_distance_quadratic(o, d, _row(data[SPHERE_CENTERS], k), data[SPHERE_RADII][k], t_min)
     if kind == SPHERE_GEOMETRIC:
-        return hit_distance_geometric(o, d, _row(sph_c, k), sph_r[k], t_min)
+        return hit_distance_geometric(o, d, _row(data[SPHERE_CENTERS], k), data[SPHERE_RADII][k], t_min)
     if kind == TRIANGLE:
-        return hit_distance_triangles(o, d, _row(tri_v0, k), _row(tri_v1, k), _row(tri_v2, k), t_min)
+        return hit_distance_triangles(o, d, _row(data[TRIANGLE_V0], k), _row(data[TRIANGLE_V1], k),
+                                      _row(data[TRIANGLE_V2], k), t_min)
     if kind == PLANE:
-        return hit_distance_plane(o, d, _row(pl_n, k), pl_d[k], t_min)
+        return hit_distance_plane(o, d, _row(data[PLANE_NORMALS], k), data[PLANE_OFFSETS][k], t_min)
     if kind == CONE:
-        return hit_distance_cone(o, d, _row(cone_base, k), _row(cone_axis, k), cone_height[k], cone_r0[k],
-                                 cone_slope[k], t_min)
+        return hit_distance_cone(o, d, _row(data[CONE_BASES], k), _row(data[CONE_AXES], k), data[CONE_HEIGHTS][k],
+                                 data[CONE_BASE_RADII][k], data[CONE_SLOPES][k], t_min)
     if kind == BOX:
         oa, da = scratch[0], scratch[1]
         oa[0], oa[1], oa[2] = o
         da[0], da[1], da[2] = d
-        return hit_distance_box(oa, da, box_lo[k], box_hi[k], t_min)
+        return hit_distance_box(oa, da, data[BOX_LO][k], data[BOX_HI][k], t_min)
     # a polygon, as PolygonGroup.hit_distance: the plane first, then (if it is hit)
     # the inside test in 2D, on the two axes of the projection, with the polygon's own vertex count
-    t = hit_distance_plane(o, d, _row(pg_n, k), pg_d[k], t_min)
+    t = hit_distance_plane(o, d, _row(data[POLYGON_NORMALS], k), data[POLYGON_OFFSETS][k], t_min)
     if not np.isfinite(t):
         return t
-    a0, a1 = pg_axes[k, 0], pg_axes[k, 1]
+    a0, a1 = data[POLYGON_AXES][k, 0], data[POLYGON_AXES][k, 1]
     p2 = scratch[2, :2]  # the hit point o + t d on the projection's two axes
     p2[0] = o[a0] + t * d[a0]
     p2[1] = o[a1] + t * d[a1]
-    polygon = pg_v2d[k, : pg_count[k]]
-    start = pg_band_start[k]
+    polygon = data[POLYGON_VERTICES][k, : data[POLYGON_COUNTS][k]]
+    start = data[POLYGON_BAND_START][k]
     if kind == POLYGON_CROSSING and start >= 0:  # a polygon of many vertices: the edges of the point's band
-        inside = inside_crossing_banded(p2[0], p2[1], polygon, pg_band_v[k], pg_band_table[start:])
+        inside = inside_crossing_banded(p2[0], p2[1], polygon, data[POLYGON_BAND_V][k],
+                                        data[POLYGON_BAND_TABLE][start:])
     elif kind == POLYGON_CROSSING:
         inside = inside_crossing(p2, polygon)
     else:
@@ -127,11 +136,12 @@ def enter_box(o, inv, lo, hi, node):
 
 
 @njit(inline="always")
-def _walk(row, o, d, t_min, bound, any_hit, tree, unbounded, kind, local, data, stack_node, stack_t, scratch, counts):
+def _walk(row, o, d, t_min, bound, any_hit, node_lo, node_hi, node_first, node_count, order, unbounded, kind, local,
+          data, stack_node, stack_t, scratch, counts):
     """Walk one ray: (t, gid) of its nearest hit before ``bound``, or, for a
     feeler (``any_hit``), of the first primitive found before ``bound``;
-    tests and nodes counted in ``counts[row]``."""
-    node_lo, node_hi, node_first, node_count, order = tree
+    tests and nodes counted in ``counts[row]``.  The tree's arrays come one by
+    one (unpacked by the caller once for many rays: see hit_one on counted references)."""
     inv = (1.0 / d[0], 1.0 / d[1], 1.0 / d[2])
     best_t, best_g = bound, NO_HIT
     # planes: every ray tests them
@@ -198,6 +208,7 @@ def walk_bundle(origins, directions, t_min, bounds, any_hit, tree, stack_size, u
     task; ``ray_tests`` (N,): the primitive tests of each ray."""
     n = origins.shape[0]
     tasks = (n + RAYS_PER_TASK - 1) // RAYS_PER_TASK
+    node_lo, node_hi, node_first, node_count, order = tree
     for task in prange(tasks):
         stack_node = np.empty(stack_size, dtype=np.int64)
         stack_t = np.empty(stack_size)
@@ -208,8 +219,8 @@ def walk_bundle(origins, directions, t_min, bounds, any_hit, tree, stack_size, u
             before = 0
             for k in range(KINDS):
                 before += counts[task, k]
-            t, g = _walk(task, o, d, t_min, bounds[i], any_hit, tree, unbounded, kind, local, data,
-                         stack_node, stack_t, scratch, counts)
+            t, g = _walk(task, o, d, t_min, bounds[i], any_hit, node_lo, node_hi, node_first, node_count, order,
+                         unbounded, kind, local, data, stack_node, stack_t, scratch, counts)
             out_t[i], out_g[i] = t, g
             for k in range(KINDS):
                 before -= counts[task, k]
