@@ -42,8 +42,10 @@ from whitted.trace.recorder import NO_RECORDER
 from whitted.trace.tracer import TraceContext, trace_eye_rays
 
 RAYS_PER_BUNDLE = 1 << 15  # fewer rays than this are traced in this process, whatever --workers says
-BUNDLES_PER_WORKER = 4  # with several workers: this many bundles each, so none waits long for the last,
-MIN_BUNDLE = 1024  # of at least this many rays (a bundle's fixed cost: a few dozen numpy calls per level)
+BUNDLES_PER_WORKER = 8  # with several workers: this many bundles each, so none waits long for the last
+# (a bundle's cost varies 2.5x across an image; on two workers 8 each gave 1.5-1.7x one worker, 4 each 1.35-1.46x)
+BUNDLES_PER_THREAD = 4  # the same for threads in one process, where fewer, bigger bundles were faster
+MIN_BUNDLE = 1024  # either way of at least this many rays (a bundle's fixed cost: a few dozen numpy calls per level)
 THREAD_BUNDLE = 1 << 14  # a bundle traced beside others in threads has at least this many rays: a smaller
 # one spends more of its time in Python itself, which runs one thread at a time (below threads x this many
 # eye rays, 2^15 on two cores, one bundle walks its rays on all cores instead: 160x120 and 200x200 were
@@ -285,7 +287,7 @@ def _in_bundles(ctx: TraceContext, n: int, rays, progress: bool, workers: int) -
     if workers > 1 and n > size:  # several bundles: smaller ones, so the workers finish together
         size = min(size, max(MIN_BUNDLE, -(-n // (workers * BUNDLES_PER_WORKER))))
     elif threads > 1 and n >= threads * THREAD_BUNDLE:  # the same for threads: equal bundles, none below
-        each = min(BUNDLES_PER_WORKER, n // (threads * THREAD_BUNDLE))  # THREAD_BUNDLE rays
+        each = min(BUNDLES_PER_THREAD, n // (threads * THREAD_BUNDLE))  # THREAD_BUNDLE rays
         size = min(size, -(-n // (threads * each)))
     bundles = [(start, min(n, start + size)) for start in range(0, n, size)]
     bar = None
