@@ -124,26 +124,3 @@ def test_while_new_workers_start_this_process_traces_the_last_bundles(bundles, m
     here.clear()
     assert render(scene, workers=2).tobytes() == expected
     assert not here  # the workers are ready: they trace everything
-
-
-def test_the_cores_are_cut_into_one_set_per_worker(monkeypatch):
-    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3}, raising=False)
-    monkeypatch.setattr(os, "sched_setaffinity", lambda pid, cores: None, raising=False)
-    assert r.core_sets(2) == [{0, 1}, {2, 3}]
-    assert r.core_sets(3) == [{0}, {1}, {2}]  # one core left over: each worker has one thread
-    assert r.core_sets(5) is None  # more workers than cores: the system places them
-    assert r.core_sets(1) is None
-
-
-@pytest.mark.skipif(not hasattr(os, "sched_getaffinity") or len(os.sched_getaffinity(0)) < 2,
-                    reason="pinning needs the affinity calls (Linux) and two cores")
-def test_each_worker_is_pinned_to_its_own_cores(bundles):
-    scene = small("whitted_1980.toml")
-    expected = render(scene, workers=1).tobytes()
-    pool = r.worker_pool(2)
-    while r.workers_starting():
-        time.sleep(0.05)
-    assert render(scene, workers=2).tobytes() == expected
-    sets = [os.sched_getaffinity(pid) for pid in pool._processes]  # each worker's, read from here
-    assert len(sets) == 2 and not sets[0] & sets[1]
-    assert sets[0] | sets[1] <= os.sched_getaffinity(0)

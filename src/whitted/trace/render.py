@@ -103,33 +103,8 @@ def _trace_bundle(ctx: TraceContext, rays: tuple) -> np.ndarray:
     return colours
 
 
-def _init_worker(threads: int, cores=None) -> None:
-    """A worker's start: its share of the cores (``cores``: a queue of core sets, one taken
-    by each worker, or None) and as many threads for the compiled engine."""
+def _init_worker(threads: int) -> None:
     kernels.set_threads(threads)  # the compiled engine's threads: the cores shared out, no oversubscription
-    if cores is not None:
-        try:
-            mine = cores.get(timeout=1.0)  # put before the pool started; a second's grace for the queue's thread
-        except Exception:  # noqa: BLE001 -- none left (a worker started again): the system places it
-            return
-        for task in os.listdir("/proc/self/task") if os.path.isdir("/proc/self/task") else [0]:
-            try:
-                os.sched_setaffinity(int(task), mine)
-            except OSError:
-                pass
-
-
-def core_sets(workers: int) -> list[set[int]] | None:
-    """The cores of this process cut into one set per worker, or None where they cannot be
-    (no affinity calls, fewer cores than workers).  A worker hands each walk to a thread of
-    numba's pool and waits for it; unpinned, the scheduler often woke that thread on the other
-    worker's core (two workers got 1.40-1.45x of one on balls_s2, gears_s1 and whitted_1980,
-    pinned 1.52-1.70x)."""
-    if not hasattr(os, "sched_setaffinity") or workers < 2:
-        return None
-    cores = sorted(os.sched_getaffinity(0))
-    each = len(cores) // workers
-    return [set(cores[i * each:(i + 1) * each]) for i in range(workers)] if each else None
 
 
 def _worker_bundle(token: tuple[int, int], scene: bytes | SceneFile, rays: tuple) -> tuple[np.ndarray, Stats]:
@@ -155,14 +130,8 @@ def worker_pool(workers: int) -> ProcessPoolExecutor:
         return _pool.pool
     if _pool is not None and _pool.pid == os.getpid():
         _pool.pool.shutdown(wait=False, cancel_futures=True)
-    context = worker_context()
-    sets, cores = core_sets(workers), None
-    if sets is not None:
-        cores = context.Queue()
-        for one in sets:
-            cores.put(one)
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
-                               initargs=(max(1, default_workers() // workers), cores))
+    pool = ProcessPoolExecutor(workers, mp_context=worker_context(), initializer=_init_worker,
+                               initargs=(max(1, default_workers() // workers),))
     starter = threading.Thread(target=_start_workers, args=(pool, workers), name="whitted-workers", daemon=True)
     starter.start()
     _pool = KeptPool(os.getpid(), workers, pool, starter)
