@@ -115,6 +115,7 @@ def test_while_new_workers_start_this_process_traces_the_last_bundles(bundles, m
 
     def traced_here(ctx, rays):
         here.append(len(rays[0]))
+        time.sleep(0.1)  # a slow machine's bundle: the workers (each loading the kernels) come up meanwhile
         return real(ctx, rays)
 
     monkeypatch.setattr(r, "_trace_bundle", traced_here)  # this process only: the workers import their own

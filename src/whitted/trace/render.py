@@ -51,7 +51,8 @@ THREAD_BUNDLE = 1 << 14  # a bundle traced beside others in threads has at least
 # eye rays, 2^15 on two cores, one bundle walks its rays on all cores instead: 160x120 and 200x200 were
 # faster so on two cores, 320x240 the same)
 # what the worker server imports once, so that every worker forked from it starts with it: the main
-# module (the default's), the tracer, and the compiled kernels (loaded last: see accel/engine/warm.py)
+# module (the default's), the tracer, numba and the engine (not its kernels, which each worker loads
+# when it starts: see accel/engine/warm.py)
 WORKER_PRELOAD = ["__main__", "whitted.trace.render", "whitted.accel.engine.warm"]
 
 class KeptPool(NamedTuple):
@@ -76,9 +77,10 @@ def default_workers() -> int:
 def worker_context():
     """How worker processes start: from a clean server process ("forkserver"),
     not by forking this one, which may hold threads (OpenMP, BLAS) a fork
-    would break.  The server imports the tracer and loads the compiled kernels
-    once (:data:`WORKER_PRELOAD`), so its workers start warm; it is started by
-    the first call, and works on that while this process goes on (call it early)."""
+    would break.  The server imports the tracer and the engine once
+    (:data:`WORKER_PRELOAD`), so its workers start with them (and load the
+    compiled kernels themselves, :func:`_init_worker`); it is started by the
+    first call, and works on that while this process goes on (call it early)."""
     method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
     mp_context = multiprocessing.get_context(method)
     if method == "forkserver":
@@ -105,6 +107,12 @@ def _trace_bundle(ctx: TraceContext, rays: tuple) -> np.ndarray:
 
 def _init_worker(threads: int) -> None:
     kernels.set_threads(threads)  # the compiled engine's threads: the cores shared out, no oversubscription
+    from whitted.accel.engine import load_kernels
+
+    try:
+        load_kernels()  # here, not in the worker server: see accel/engine/warm.py
+    except Exception:  # noqa: BLE001 -- numba failing here: the bundles say so, or take the numpy path
+        pass
 
 
 def _worker_bundle(token: tuple[int, int], scene: bytes | SceneFile, rays: tuple) -> tuple[np.ndarray, Stats]:

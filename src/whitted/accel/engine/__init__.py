@@ -220,9 +220,8 @@ def compiled_engine(groups):
 
 
 def load_kernels() -> None:
-    """Load (or compile) the kernels without running them, for a process that
-    others fork from (the render's forkserver): its workers then start warm.
-    Running a parallel kernel would start threads, which a fork must not copy."""
+    """Load (or compile) the kernels without running them: a worker process
+    does so when it starts (trace/render.py), before its first bundle."""
     if kernels.wanted():
         return
     import numba
