@@ -54,7 +54,7 @@ def hit_one(kind, k, o, d, t_min, data, scratch):
     ``data``: the kinds' arrays (kinds.DATA), each picked where it is used,
     ``data[SPHERE_RADII][k]``, rather than unpacked: numba counts a
     reference for each array a variable holds, and those counts, taken and
-    dropped at every test, cost a third of the walk's time.  ``scratch``
+    dropped at every test, cost a quarter to two fifths of the walk's time.  ``scratch``
     (3, 3): room for the routines that index their vectors (``v[..., axis]``)
     and so take small arrays rather than tuples."""
     if kind == SPHERE_QUADRATIC:
