@@ -113,6 +113,85 @@ def test_engine_first_and_any_hit_equal_brute_force(scene_file, tests):
     assert np.array_equal(blocked_a, blocked_b)
 
 
+PLACED = """
+[[objects]]
+name = "plain ball"
+type = "sphere"
+material = "red"
+center = [0.5, 1.2, 0.2]
+radius = 0.4
+
+[[objects]]
+name = "sheared triangle"
+type = "triangle"
+material = "blue"
+vertices = [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.5, 0.3]]
+transform = [{scale = [1.5, 0.6, 1.0]}, {rotate = {axis = [1, 1, 0], angle = 40}}, {translate = [0.0, 0.5, 2.0]}]
+
+[[objects]]
+name = "turned square"
+type = "polygon"
+material = "gold"
+vertices = [[-0.5, 0.0, -0.5], [0.5, 0.0, -0.5], [0.5, 0.0, 0.5], [-0.5, 0.0, 0.5]]
+transform = [{rotate = {axis = [0, 0, 1], angle = 70}}, {translate = [-2.0, 1.0, 1.5]}]
+
+[[objects]]
+name = "open tube"
+type = "cylinder"
+material = "green"
+base = [0.0, 0.0, 0.0]
+apex = [0.0, 1.0, 0.0]
+radius = 0.3
+transform = [{scale = [1.0, 1.4, 0.6]}, {rotate = {axis = [1, 0, 0], angle = 60}}, {translate = [2.0, 1.4, 1.8]}]
+
+[[objects]]
+name = "plain closed cone"
+type = "cone"
+material = "red"
+base = [-1.0, 0.0, 2.5]
+base_radius = 0.5
+apex = [-0.6, 1.2, 2.4]
+apex_radius = 0.2
+closed = true
+
+[[objects]]
+name = "rectangle"
+type = "rectangle"
+material = "blue"
+center = [0.0, 2.4, -1.0]
+normal = [0.2, -0.4, 1.0]
+half_size = [0.8, 0.5]
+"""
+
+
+@needs_numba
+@pytest.mark.parametrize("tests", [("quadratic", "crossing"), ("geometric", "angle_sum")])
+def test_primitives_placed_by_transforms_equal_brute_force(tests, tmp_path):
+    # every kind under a transform (spheres scaled unevenly, a box, cones closed and open, a
+    # disk, a rectangle, a triangle, a polygon), beside untransformed ones of the same kinds
+    path = tmp_path / "placed.toml"
+    path.write_text((ROOT / "reference_scenes" / "transforms.toml").read_text() + PLACED)
+    scene = load_scene(path)
+    objects = [o for o in scene.objects if type(o.shape).__name__ != "Instance"]
+    groups = compile_shapes(objects, sphere_test=tests[0], polygon_test=tests[1])
+    kinds = {g.kind for g in groups}
+    assert {"sphere", "transformed sphere", "transformed box", "cone", "transformed cone", "transformed disk",
+            "transformed rectangle", "transformed triangle", "transformed polygon", "polygon"} <= kinds, kinds
+    engine, brute = _engine(groups), BruteForce(groups)
+    rng = np.random.default_rng(11)
+    o, d = _random_rays(rng, 6000, np.array([-3.5, -0.5, -3.5]), np.array([3.5, 3.0, 3.0]))
+    for t_min in (0.0, 0.5):
+        a, b = brute.first_hit(Query(o, d, t_min=t_min)), engine.first_hit(Query(o, d, t_min=t_min))
+        assert len(np.unique(a.group[a.mask])) == len(groups)  # rays hit every group
+        for field in ("t", "group", "prim", "obj"):
+            assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    hits = brute.first_hit(Query(o, d))
+    t_max = np.where(hits.mask, hits.t * rng.uniform(0.2, 1.2, len(o)), rng.uniform(0.1, 30.0, len(o)))
+    blocked = brute.any_hit(Query(o, d, t_max=t_max)) >= 0
+    assert blocked.any() and not blocked.all()
+    assert np.array_equal(blocked, engine.any_hit(Query(o, d, t_max=t_max)) >= 0)
+
+
 @needs_numba
 def test_binned_build_holds_every_primitive_once_and_boxes_nest():
     from whitted.accel.engine.build import build_flat_bvh
