@@ -11,16 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 
-def component(a: np.ndarray, i: int) -> np.ndarray:
-    """Component i of (..., 3) vectors: ``a[..., i]`` (of a 3-tuple, in a compiled kernel, ``a[i]``)."""
-    return a[..., i]
-
-
-def scale(s: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Vectors (..., 3) each times its number s (...,): ``s[..., None] * v`` (of a 3-tuple, ``s * v``)."""
-    return s[..., None] * v
-
-
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot product of (..., 3) arrays."""
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]

@@ -14,8 +14,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -312,33 +310,3 @@ def test_a_group_that_contains_itself_is_an_error_at_its_line(tmp_path):
     # leaf (read first) places branch, which places leaf: the cycle closes at branch's instance of leaf
     line = text.splitlines().index('group = "leaf"') + 1
     assert caught.value.line == line and "would contain itself" in caught.value.message, str(caught.value)
-
-
-@needs_numba
-def test_instances_beside_transformed_primitives_of_every_kind(monkeypatch):
-    # the reference scene of transforms: spheres scaled unevenly, a box, a closed cylinder and
-    # cone (end discs), a disk, beside instances of a group; hits and image are brute force's
-    from whitted.accel.engine.two_level import TwoLevelBVH
-
-    monkeypatch.delenv("WHITTED_ENGINE", raising=False)
-    scene = load_toml(Path(__file__).resolve().parents[2] / "reference_scenes" / "transforms.toml")
-    scene.settings.width, scene.settings.height = 64, 48
-    groups = compile_shapes(scene.objects, groups=scene.groups)
-    assert {"transformed sphere", "transformed box", "transformed cone", "transformed disk"} <= {g.kind for g in groups}
-    engine = make_intersector("compiled", groups)
-    assert isinstance(engine, TwoLevelBVH), "the two-level walk did not take the scene"
-    brute = make_intersector("none", groups)
-    rng = np.random.default_rng(5)
-    o = np.array(scene.camera.eye) + rng.normal(scale=0.3, size=(4000, 3))
-    d = rng.uniform([-4.0, -0.2, -3.5], [4.0, 2.5, 2.0], size=(4000, 3)) - o
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    a, b = engine.first_hit(Query(o, d)), brute.first_hit(Query(o, d))
-    for field in ("t", "group", "prim", "obj"):
-        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
-    assert len(np.unique(b.group[b.group >= 0])) == len(groups)  # rays hit every group
-    t_max = np.where(np.isfinite(b.t), b.t, 50.0) * rng.uniform(0.5, 1.5, len(o))
-    np.testing.assert_array_equal(engine.any_hit(Query(o, d, t_max=t_max)) >= 0,
-                                  brute.any_hit(Query(o, d, t_max=t_max)) >= 0)
-    reference = render(scene, workers=1)  # auto: the compiled engine
-    scene.settings.accel = "none"
-    np.testing.assert_array_equal(render(scene, workers=1), reference)

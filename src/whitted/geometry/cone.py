@@ -23,7 +23,7 @@ import numpy as np
 
 from whitted.geometry.base import PrimitiveGroup
 from whitted.kernels import jitable
-from whitted.vector import cross, dot, norm, normalize, scale
+from whitted.vector import cross, dot, norm, normalize
 
 
 @jitable
@@ -76,29 +76,23 @@ def hit_distance_cone(
     return best
 
 
-@jitable
 def hit_distance_caps(origins, directions, bases, axes, heights, base_radii, slopes, t_min, closed):
     """Smallest t > t_min on the two end discs of closed cones (inf elsewhere, and where not ``closed``)."""
     oc = origins - bases
     d_a = dot(directions, axes)
     o_a = dot(oc, axes)
-    best = np.inf + 0.0 * o_a  # no cap hit yet, for each pair
+    best = np.full(len(oc), np.inf)
     crosses = closed & (np.abs(d_a) > 1e-12 * norm(directions))
     safe = np.where(crosses, d_a, 1.0)
-    best = _cap_disc(0.0, base_radii, oc, directions, axes, o_a, safe, crosses, t_min, best)  # the base
-    return _cap_disc(heights, base_radii + slopes * heights, oc, directions, axes, o_a, safe, crosses, t_min, best)
-
-
-@jitable
-def _cap_disc(s_cap, radius, oc, directions, axes, o_a, safe, crosses, t_min, best):
-    """One end disc, at height s_cap along the axis: ``best`` where it is not nearer."""
-    # plane of the cap: height s_cap along the axis
-    t = (s_cap - o_a) / safe
-    w = oc - scale(-np.where(np.isfinite(t), t, 0.0), directions)  # oc + t d (a difference: see kernels.vectors)
-    across = w - scale(dot(w, axes), axes)
-    # the disc's inside test: distance from the axis at most the cap's radius
-    ok = crosses & (t > t_min) & (dot(across, across) <= radius * radius)
-    return np.where(ok & (t < best), t, best)
+    for s_cap, radius in ((0.0, base_radii), (heights, base_radii + slopes * heights)):
+        # plane of the cap: height s_cap along the axis
+        t = (s_cap - o_a) / safe
+        w = oc + np.where(np.isfinite(t), t, 0.0)[:, None] * directions
+        across = w - dot(w, axes)[:, None] * axes
+        # the disc's inside test: distance from the axis at most the cap's radius
+        ok = crosses & (t > t_min) & (dot(across, across) <= radius * radius)
+        best = np.where(ok & (t < best), t, best)
+    return best
 
 
 class ConeGroup(PrimitiveGroup):

@@ -19,24 +19,21 @@ import numpy as np
 
 from whitted.geometry.base import PrimitiveGroup
 from whitted.geometry.plane import PARALLEL_EPS
-from whitted.kernels import jitable
-from whitted.vector import component, norm
+from whitted.vector import norm
 
 
-@jitable
 def hit_distance_unit_plane(origins: np.ndarray, directions: np.ndarray, t_min: float):
     """(t, x, y) where object-space rays meet z = 0 (t = inf when parallel or behind)."""
-    dz = component(directions, 2)
+    dz = directions[:, 2]
     crosses = np.abs(dz) > PARALLEL_EPS * norm(directions)
-    t = -component(origins, 2) / np.where(crosses, dz, 1.0)
+    t = -origins[:, 2] / np.where(crosses, dz, 1.0)
     t = np.where(crosses & (t > t_min), t, np.inf)
     finite = np.where(np.isfinite(t), t, 0.0)
-    x = component(origins, 0) + finite * component(directions, 0)
-    y = component(origins, 1) + finite * component(directions, 1)
+    x = origins[:, 0] + finite * directions[:, 0]
+    y = origins[:, 1] + finite * directions[:, 1]
     return t, x, y
 
 
-@jitable
 def hit_distance_disk(origins: np.ndarray, directions: np.ndarray, t_min: float = 0.0) -> np.ndarray:
     """Smallest t > t_min on the unit disk (object space), else inf."""
     t, x, y = hit_distance_unit_plane(origins, directions, t_min)
@@ -44,7 +41,6 @@ def hit_distance_disk(origins: np.ndarray, directions: np.ndarray, t_min: float 
     return np.where(x * x + y * y <= 1.0, t, np.inf)
 
 
-@jitable
 def hit_distance_rectangle(origins: np.ndarray, directions: np.ndarray, t_min: float = 0.0) -> np.ndarray:
     """Smallest t > t_min on the unit rectangle [-1, 1]^2 (object space), else inf."""
     t, x, y = hit_distance_unit_plane(origins, directions, t_min)

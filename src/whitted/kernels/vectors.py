@@ -2,7 +2,7 @@
 
 In the numpy tracer a vector argument is an (M, 3) array of M pairs; in a
 compiled kernel it is a 3-tuple of floats (no allocation).  These overloads
-tell numba what ``component``, ``scale``, ``dot``, ``norm``, ``cross``, ``- * /`` and ``np.where`` mean for 3-tuples and scalars,
+tell numba what ``dot``, ``norm``, ``cross``, ``- * /`` and ``np.where`` mean for 3-tuples and scalars,
 component by component and in the same order as the numpy versions, so a
 routine gives the same bits either way.
 """
@@ -24,18 +24,6 @@ def _vec(t) -> bool:
 
 def _num(t) -> bool:
     return isinstance(t, (types.Float, types.Integer))
-
-
-@overload(vector.component)
-def _component(a, i):
-    if _vec(a):
-        return lambda a, i: a[i]
-
-
-@overload(vector.scale)
-def _scale(s, v):
-    if _num(s) and _vec(v):
-        return lambda s, v: (s * v[0], s * v[1], s * v[2])
 
 
 @overload(vector.dot)

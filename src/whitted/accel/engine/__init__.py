@@ -31,23 +31,13 @@ from whitted import kernels
 from whitted.accel.core import PrimitiveTable
 from whitted.accel.interface import Hits, Query
 from whitted.accel.engine import kinds
-from whitted.accel.engine.kinds import (BOX_TESTS, COLUMNS, DATA, KINDS, NO_HIT, NODES_VISITED, PARALLEL_RAYS,
-                                        POINTERS, RAYS_PER_TASK)
-
-
-def array_source(group):
-    """The group whose arrays the walk reads: a transform's inner group (given in object space)."""
-    from whitted.geometry.transform import TransformedGroup
-
-    return group.inner if isinstance(group, TransformedGroup) else group
+from whitted.accel.engine.kinds import BOX_TESTS, DATA, KINDS, NO_HIT, NODES_VISITED, PARALLEL_RAYS, RAYS_PER_TASK
 
 
 def _kind_codes(group):
-    """The walk's kind code of a group, or None where the walk cannot take it (a transform's:
-    its inner group's, if that is not itself a transform)."""
+    """The walk's kind code of a group, or None where the walk cannot take it."""
     from whitted.geometry.box import BoxGroup
     from whitted.geometry.cone import ConeGroup
-    from whitted.geometry.disk import DiskGroup, RectangleGroup
     from whitted.geometry.plane import PlaneGroup
     from whitted.geometry.polygon import PolygonGroup
     from whitted.geometry.sphere import SphereGroup
@@ -59,20 +49,10 @@ def _kind_codes(group):
             g.inside_test),
         TriangleGroup: lambda g: kinds.TRIANGLE, PlaneGroup: lambda g: kinds.PLANE,
         BoxGroup: lambda g: kinds.BOX,
-        ConeGroup: lambda g: kinds.CONE,
-        DiskGroup: lambda g: kinds.DISK, RectangleGroup: lambda g: kinds.RECTANGLE,
+        ConeGroup: lambda g: None if g.any_closed else kinds.CONE,  # the walk has no end caps
     }
-    inner = array_source(group)
-    if inner is not group and array_source(inner) is not inner:
-        return None  # a transform of a transform
-    code = codes.get(type(inner))
-    return None if code is None else code(inner)
-
-
-def _column(group) -> int:
-    """The group's code in the walk (``kind[gid]``) and its test counter: its kind's, or for a
-    transform's primitives the kind's + KINDS."""
-    return _kind_codes(group) + (KINDS if array_source(group) is not group else 0)
+    code = codes.get(type(group))
+    return None if code is None else code(group)
 
 
 def unsupported(groups) -> str:
@@ -80,71 +60,28 @@ def unsupported(groups) -> str:
     if kernels.wanted():
         return kernels.wanted()
     from whitted.accel.engine import walk
-    from whitted.geometry import box, cone, disk, plane, polygon, sphere, transform, triangle
+    from whitted.geometry import box, cone, plane, polygon, sphere, triangle
 
     modules = {"hit_distance_quadratic": sphere, "hit_distance_geometric": sphere, "hit_distance_triangles": triangle,
                "hit_distance_plane": plane, "inside_crossing": polygon, "inside_angle_sum": polygon,
                "edge_crosses": polygon, "band_of": polygon, "inside_crossing_banded": polygon,
-               "hit_distance_box": box, "hit_distance_cone": cone, "hit_distance_caps": cone, "_cap_disc": cone,
-               "hit_distance_disk": disk,
-               "hit_distance_rectangle": disk, "hit_distance_unit_plane": disk, "transform_ray": transform}
+               "hit_distance_box": box, "hit_distance_cone": cone}
     names = [group.kind for group in groups]
     if len(set(names)) < len(names):
-        return "two primitive groups of one kind"  # their counters would share a name
+        return "two primitive groups of one kind"  # the walk reads one set of arrays per kind
     for group in groups:
         code = _kind_codes(group)
         if code is None:
-            return f"no compiled walk for {type(array_source(group)).__name__}" + (
-                " in a transform" if array_source(group) is not group else "")
-        routines = walk.ROUTINES[code] + (walk.TRANSFORM_ROUTINES if array_source(group) is not group else ())
-        for routine in routines:
+            return f"no compiled walk for {type(group).__name__}"
+        for routine in walk.ROUTINES[code]:
             current = getattr(modules[routine.__name__], routine.__name__, None)
             if current is not routine or not getattr(routine, "__jitable__", False):
                 return f"{routine.__module__}.{routine.__name__} is not the project's own"
     return ""
 
 
-def group_data(group, count: int) -> tuple:
-    """One group's part of the walk's ``data`` (kinds.DATA's order): its arrays under its
-    kind's entries (a transform's inner group's), and for a transform its matrices' inverses
-    and each primitive's row among them; empty arrays elsewhere."""
-    source = array_source(group)
-    placed = source is not group
-    own = {"of_gid": group.which if placed else np.full(count, -1),
-           "inverses": group.inverses[:, :3, :] if placed else np.zeros((0, 3, 4))}
-    return tuple(np.ascontiguousarray(own[name] if k == "transform" else getattr(source, name), dtype=dtype)
-                 if k == "transform" or k == source.kind else np.zeros(shape, dtype=dtype)
-                 for k, name, shape, dtype in DATA)
-
-
-def join_data(parts: list[tuple]) -> tuple[tuple, list[dict]]:
-    """Parts of ``data`` (each in kinds.DATA's order: a group's, or a level's) one after the
-    other: the joined tuple, and for each part where its rows of each kind start (a kind's rows
-    counted by its first array).  Entries that index another array (POINTERS) are moved past
-    the earlier parts' rows of it; polygons' 2D vertices are padded to the longest polygon
-    (its count says how many count)."""
-    keys = [(k, name) for k, name, *_ in DATA]
-    first_of = {}
-    for i, (k, _) in enumerate(keys):
-        first_of.setdefault(k, i)
-    starts, at = [], {k: 0 for k in first_of}
-    for part in parts:
-        starts.append(dict(at))
-        for k, i in first_of.items():
-            at[k] += len(part[i])
-    data = []
-    for i, (_, _, shape, dtype) in enumerate(DATA):
-        pieces = [part[i] for part in parts]
-        if keys[i] in POINTERS:
-            target = keys.index(POINTERS[keys[i]])
-            shift = np.cumsum([0] + [len(part[target]) for part in parts[:-1]])
-            pieces = [np.where(p >= 0, p + off, p) for p, off in zip(pieces, shift)]
-        if len(shape) == 3:
-            width = max(p.shape[1] for p in pieces)
-            pieces = [np.pad(p, ((0, 0), (0, width - p.shape[1]), (0, 0))) for p in pieces]
-        data.append(np.ascontiguousarray(np.concatenate(pieces), dtype=dtype))
-    return tuple(data), starts
-
+# arrays of DATA whose entries index another of them (-1: none): shifted when levels are concatenated
+POINTERS = {("polygon", "band_start"): ("polygon", "band_table")}
 
 
 def walk_in_parallel(kernel, n: int, arguments: tuple) -> None:
@@ -186,13 +123,14 @@ class CompiledBVH:
         # every gid's kind code and its index in the kind's arrays
         self.kind = np.zeros(table.count, dtype=np.int64)
         self.local = np.zeros(table.count, dtype=np.int64)
-        self.kind_names = {_column(group): group.kind for group in groups}  # the counters' names, for --stats
-        sizes = np.diff(table.offsets)
-        self.data, starts = join_data([group_data(group, int(n)) for group, n in zip(groups, sizes)])
+        self.kind_names = {_kind_codes(group): group.kind for group in groups}  # the counters' names, for --stats
         for g, group in enumerate(groups):
             a, b = table.offsets[g], table.offsets[g + 1]
-            self.kind[a:b] = _column(group)  # the kind's code, + KINDS where a transform places it
-            self.local[a:b] = starts[g].get(array_source(group).kind, 0) + np.arange(b - a)  # disks: no arrays
+            self.kind[a:b] = _kind_codes(group)
+            self.local[a:b] = np.arange(b - a)
+        by_kind = {group.kind: group for group in groups}
+        self.data = tuple(np.ascontiguousarray(getattr(by_kind[k], name), dtype=dtype) if k in by_kind
+                          else np.zeros(shape, dtype=dtype) for k, name, shape, dtype in DATA)
         f = np.ascontiguousarray
         self.unbounded = f(table.unbounded, dtype=np.int64)
         bounded = table.bounded
@@ -221,7 +159,7 @@ class CompiledBVH:
                 np.ascontiguousarray(query.directions, dtype=np.float64), float(query.t_min), bounds, any_hit,
                 self.tree, self.stack_size, self.unbounded, self.kind, self.local, self.data,
                 np.empty(n), np.empty(n, dtype=np.int64),
-                np.zeros((-(-n // RAYS_PER_TASK), COLUMNS + 2), dtype=np.int64), np.empty(n, dtype=np.int64))
+                np.zeros((-(-n // RAYS_PER_TASK), KINDS + 2), dtype=np.int64), np.empty(n, dtype=np.int64))
 
     def _run(self, query: Query, bounds: np.ndarray, any_hit: bool):
         from whitted.accel.engine import walk

@@ -4,12 +4,10 @@ import numpy as np
 
 NO_HIT = np.iinfo(np.int64).max  # the gid of "nothing hit yet": loses every comparison
 # kinds of primitive the walk knows, as codes in ``kind[gid]``
-SPHERE_QUADRATIC, SPHERE_GEOMETRIC, TRIANGLE, PLANE, POLYGON_CROSSING, POLYGON_ANGLE_SUM, BOX, CONE, DISK, RECTANGLE = (
-    range(10))
-KINDS = 10
-COLUMNS = 2 * KINDS  # test counters: one per kind, then one per kind placed by a transform (kind + KINDS)
-NODES_VISITED, BOX_TESTS = COLUMNS, COLUMNS + 1  # counter columns after the tests
-INSTANCE_TESTS = COLUMNS + 2  # the two-level walk's column: rays taken into an instance's space
+SPHERE_QUADRATIC, SPHERE_GEOMETRIC, TRIANGLE, PLANE, POLYGON_CROSSING, POLYGON_ANGLE_SUM, BOX, CONE = range(8)
+KINDS = 8
+NODES_VISITED, BOX_TESTS = KINDS, KINDS + 1  # counter columns after the per-kind test counts
+INSTANCE_TESTS = KINDS + 2  # the two-level walk's column: rays taken into an instance's space
 RAYS_PER_TASK = 64  # rays walked one after the other by one thread of the walk (one stack allocation)
 PARALLEL_RAYS = 4096  # a smaller bundle is walked by one thread: waking the others would cost more than it saves
 
@@ -26,13 +24,8 @@ DATA = (
     ("box", "lo", (0, 3), np.float64), ("box", "hi", (0, 3), np.float64),
     ("cone", "bases", (0, 3), np.float64), ("cone", "axes", (0, 3), np.float64),
     ("cone", "heights", (0,), np.float64), ("cone", "base_radii", (0,), np.float64),
-    ("cone", "slopes", (0,), np.float64), ("cone", "closed", (0,), np.bool_),
-    # a primitive placed by a transform: per gid, its row in ``inverses`` (-1: none), the inverse's top three rows
-    ("transform", "of_gid", (0,), np.int64), ("transform", "inverses", (0, 3, 4), np.float64),
+    ("cone", "slopes", (0,), np.float64),
 )
-# arrays of DATA whose entries index another of them (-1: none): shifted when parts are joined (join_data)
-POINTERS = {("polygon", "band_start"): ("polygon", "band_table"),
-            ("transform", "of_gid"): ("transform", "inverses")}
 # each array's place in ``data``, for walk.hit_one (constants, so numba picks the tuple's items at compile time)
 _AT = {(kind, name): i for i, (kind, name, _, _) in enumerate(DATA)}
 SPHERE_CENTERS, SPHERE_RADII = _AT["sphere", "centers"], _AT["sphere", "radii"]
@@ -44,7 +37,5 @@ POLYGON_AXES, POLYGON_VERTICES, POLYGON_COUNTS = (_AT["polygon", "axes"], _AT["p
 POLYGON_BAND_START, POLYGON_BAND_V, POLYGON_BAND_TABLE = (_AT["polygon", "band_start"], _AT["polygon", "band_v"],
                                                           _AT["polygon", "band_table"])
 BOX_LO, BOX_HI = _AT["box", "lo"], _AT["box", "hi"]
-CONE_BASES, CONE_AXES, CONE_HEIGHTS, CONE_BASE_RADII, CONE_SLOPES, CONE_CLOSED = (
-    _AT["cone", "bases"], _AT["cone", "axes"], _AT["cone", "heights"], _AT["cone", "base_radii"], _AT["cone", "slopes"],
-    _AT["cone", "closed"])
-TRANSFORM_OF, TRANSFORM_INVERSES = _AT["transform", "of_gid"], _AT["transform", "inverses"]
+CONE_BASES, CONE_AXES, CONE_HEIGHTS, CONE_BASE_RADII, CONE_SLOPES = (
+    _AT["cone", "bases"], _AT["cone", "axes"], _AT["cone", "heights"], _AT["cone", "base_radii"], _AT["cone", "slopes"])

@@ -34,8 +34,8 @@ import numpy as np
 
 from whitted import kernels
 from whitted.accel.core import PrimitiveTable
-from whitted.accel.engine import CompiledBVH, array_source, join_data, unsupported, walk_in_parallel
-from whitted.accel.engine.kinds import BOX_TESTS, COLUMNS, INSTANCE_TESTS, NO_HIT, NODES_VISITED, RAYS_PER_TASK
+from whitted.accel.engine import POINTERS, CompiledBVH, unsupported, walk_in_parallel
+from whitted.accel.engine.kinds import BOX_TESTS, DATA, INSTANCE_TESTS, KINDS, NO_HIT, NODES_VISITED, RAYS_PER_TASK
 from whitted.accel.interface import Hits, Query
 from whitted.geometry.instance import InstanceGroup
 
@@ -68,14 +68,30 @@ def _concatenated(levels: list[CompiledBVH]):
     order end, unbounded start, unbounded end, gid offset of level L."""
     counts = [lv.table.count for lv in levels]
     gid_offset = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    data, starts = join_data([lv.data for lv in levels])
+    names = [k for k, *_ in DATA]
+    first_of = {k: names.index(k) for k in names}  # a kind's first array: its length is the kind's count
+    kind_offset = {k: 0 for k in names}
     locals_ = []
-    for lv, start in zip(levels, starts):
+    for lv in levels:
         local = lv.local.copy()
         for g, group in enumerate(lv.groups):
             a, b = lv.table.offsets[g], lv.table.offsets[g + 1]
-            local[a:b] += start.get(array_source(group).kind, 0)
+            local[a:b] += kind_offset[group.kind]
         locals_.append(local)
+        for k in first_of:
+            kind_offset[k] += len(lv.data[first_of[k]])
+    data = []
+    keys = [(k, name) for k, name, *_ in DATA]
+    for i, (_, _, shape, dtype) in enumerate(DATA):
+        parts = [lv.data[i] for lv in levels]
+        if keys[i] in POINTERS:  # indices into another array: past the earlier levels' part of it
+            target = keys.index(POINTERS[keys[i]])
+            shift = np.cumsum([0] + [len(lv.data[target]) for lv in levels[:-1]])
+            parts = [np.where(p >= 0, p + off, p) for p, off in zip(parts, shift)]
+        if len(shape) == 3:  # polygons' 2D vertices: padded to the longest polygon (its count says how many count)
+            width = max(p.shape[1] for p in parts)
+            parts = [np.pad(p, ((0, 0), (0, width - p.shape[1]), (0, 0))) for p in parts]
+        data.append(np.ascontiguousarray(np.concatenate(parts), dtype=dtype))
     nodes = tuple(np.ascontiguousarray(np.concatenate([lv.tree[i] for lv in levels])) for i in range(4))
     order = np.concatenate([lv.tree[4] + off for lv, off in zip(levels, gid_offset)]).astype(np.int64)
     unbounded = np.concatenate([lv.unbounded + off for lv, off in zip(levels, gid_offset)]).astype(np.int64)
@@ -85,7 +101,7 @@ def _concatenated(levels: list[CompiledBVH]):
         ranges[L] = n, n + len(lv.tree[3]), o, o + len(lv.tree[4]), u, u + len(lv.unbounded), gid_offset[L]
         n, o, u = ranges[L, 1], ranges[L, 3], ranges[L, 5]
     kind = np.concatenate([lv.kind for lv in levels]).astype(np.int64)
-    return kind, np.concatenate(locals_).astype(np.int64), data, nodes + (order,), unbounded, ranges
+    return kind, np.concatenate(locals_).astype(np.int64), tuple(data), nodes + (order,), unbounded, ranges
 
 
 class TwoLevelBVH:
@@ -141,7 +157,7 @@ class TwoLevelBVH:
 
         n = len(query)
         out_t, out_g, out_inner = np.empty(n), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
-        counts = np.zeros((-(-n // RAYS_PER_TASK), COLUMNS + 3), dtype=np.int64)
+        counts = np.zeros((-(-n // RAYS_PER_TASK), KINDS + 3), dtype=np.int64)
         ray_tests = np.empty(n, dtype=np.int64)
         walk_in_parallel(two_level_walk.walk_two_level_bundle, n, (
             np.ascontiguousarray(query.origins, dtype=np.float64),

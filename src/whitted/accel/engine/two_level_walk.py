@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from whitted.accel.engine.kinds import BOX_TESTS, COLUMNS, INSTANCE_TESTS, NO_HIT, NODES_VISITED, RAYS_PER_TASK
+from whitted.accel.engine.kinds import BOX_TESTS, INSTANCE_TESTS, KINDS, NO_HIT, NODES_VISITED, RAYS_PER_TASK
 from whitted.accel.engine.walk import _walk, enter_box, push_children
 from whitted.geometry.transform import transform_ray
 from whitted.kernels import compiled
@@ -130,13 +130,13 @@ def walk_two_level_bundle(origins, directions, t_min, bounds, any_hit, top, top_
             o = (origins[i, 0], origins[i, 1], origins[i, 2])
             d = (directions[i, 0], directions[i, 1], directions[i, 2])
             before = counts[task, INSTANCE_TESTS]
-            for k in range(COLUMNS):
+            for k in range(KINDS):
                 before += counts[task, k]
             t, g, m = _walk_two_level(task, o, d, t_min, bounds[i], any_hit, top, top_unbounded, entry_gid,
                                       entry_level, entry_inverse, ranges, nodes, unbounded, kind, local, data,
                                       top_node, top_t, stack_node, stack_t, scratch, counts)
             out_t[i], out_g[i], out_member[i] = t, g, m
             after = counts[task, INSTANCE_TESTS]
-            for k in range(COLUMNS):
+            for k in range(KINDS):
                 after += counts[task, k]
             ray_tests[i] = after - before

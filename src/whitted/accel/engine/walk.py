@@ -14,21 +14,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from whitted.accel.engine.kinds import (BOX, BOX_HI, BOX_LO, BOX_TESTS, COLUMNS, CONE, CONE_AXES, CONE_BASE_RADII,
-                                        CONE_BASES, CONE_CLOSED, CONE_HEIGHTS, CONE_SLOPES, DISK, KINDS, NO_HIT, NODES_VISITED,
-                                        PLANE, PLANE_NORMALS, PLANE_OFFSETS, POLYGON_ANGLE_SUM, POLYGON_AXES,
-                                        POLYGON_BAND_START, POLYGON_BAND_TABLE, POLYGON_BAND_V, POLYGON_COUNTS,
-                                        POLYGON_CROSSING, POLYGON_NORMALS, POLYGON_OFFSETS, POLYGON_VERTICES,
-                                        RAYS_PER_TASK, RECTANGLE, SPHERE_CENTERS, SPHERE_GEOMETRIC, SPHERE_QUADRATIC,
-                                        SPHERE_RADII, TRANSFORM_INVERSES, TRANSFORM_OF, TRIANGLE, TRIANGLE_V0,
-                                        TRIANGLE_V1, TRIANGLE_V2)
+from whitted.accel.engine.kinds import (BOX, BOX_HI, BOX_LO, BOX_TESTS, CONE, CONE_AXES, CONE_BASE_RADII, CONE_BASES,
+                                        CONE_HEIGHTS, CONE_SLOPES, KINDS, NO_HIT, NODES_VISITED, PLANE, PLANE_NORMALS,
+                                        PLANE_OFFSETS, POLYGON_ANGLE_SUM, POLYGON_AXES, POLYGON_BAND_START,
+                                        POLYGON_BAND_TABLE, POLYGON_BAND_V, POLYGON_COUNTS, POLYGON_CROSSING,
+                                        POLYGON_NORMALS, POLYGON_OFFSETS, POLYGON_VERTICES, RAYS_PER_TASK,
+                                        SPHERE_CENTERS, SPHERE_GEOMETRIC, SPHERE_QUADRATIC, SPHERE_RADII, TRIANGLE,
+                                        TRIANGLE_V0, TRIANGLE_V1, TRIANGLE_V2)
 from whitted.geometry.box import hit_distance_box
-from whitted.geometry.cone import _cap_disc, hit_distance_caps, hit_distance_cone
-from whitted.geometry.disk import hit_distance_disk, hit_distance_rectangle, hit_distance_unit_plane
+from whitted.geometry.cone import hit_distance_cone
 from whitted.geometry.plane import hit_distance_plane
 from whitted.geometry.polygon import edge_crosses, inside_angle_sum, inside_crossing, inside_crossing_banded
 from whitted.geometry.sphere import hit_distance_geometric, hit_distance_quadratic
-from whitted.geometry.transform import transform_ray
 from whitted.geometry.triangle import hit_distance_triangles
 from whitted.kernels import compiled
 
@@ -41,11 +38,8 @@ ROUTINES = {
     POLYGON_CROSSING: (hit_distance_plane, inside_crossing, inside_crossing_banded, edge_crosses),
     POLYGON_ANGLE_SUM: (hit_distance_plane, inside_angle_sum),
     BOX: (hit_distance_box,),
-    CONE: (hit_distance_cone, hit_distance_caps, _cap_disc),
-    DISK: (hit_distance_disk, hit_distance_unit_plane),
-    RECTANGLE: (hit_distance_rectangle, hit_distance_unit_plane),
+    CONE: (hit_distance_cone,),
 }
-TRANSFORM_ROUTINES = (transform_ray,)  # besides its kind's, for a primitive placed by a transform
 
 
 @njit(inline="always")
@@ -54,25 +48,15 @@ def _row(a, k):
 
 
 @njit(inline="always")
-def hit_one(kind, k, g, o, d, t_min, data, scratch):
-    """t of ray (o, d) with primitive k of its kind (gid g), by the geometry routine (inf: no hit);
-    ``kind`` is a kind's code, or the code + KINDS for a primitive placed by a transform.
+def hit_one(kind, k, o, d, t_min, data, scratch):
+    """t of ray (o, d) with primitive k of its kind, by the geometry routine (inf: no hit).
 
     ``data``: the kinds' arrays (kinds.DATA), each picked where it is used,
     ``data[SPHERE_RADII][k]``, rather than unpacked: numba counts a
     reference for each array a variable holds, and those counts, taken and
     dropped at every test, cost a quarter to two fifths of the walk's time.  ``scratch``
     (3, 3): room for the routines that index their vectors (``v[..., axis]``)
-    and so take small arrays rather than tuples.  A primitive placed by a
-    transform is tested in its own space, as TransformedGroup.hit_distance
-    does: the ray through the inverse (transform.transform_ray, not
-    renormalised, so t is the world t), then its kind's routine."""
-    if kind >= KINDS:  # placed by a transform (its code + KINDS)
-        kind -= KINDS
-        m = data[TRANSFORM_OF][g]
-        inv = data[TRANSFORM_INVERSES]
-        o, d = transform_ray((inv[m, 0, 0], inv[m, 0, 1], inv[m, 0, 2]), (inv[m, 1, 0], inv[m, 1, 1], inv[m, 1, 2]),
-                             (inv[m, 2, 0], inv[m, 2, 1], inv[m, 2, 2]), inv[m, 0, 3], inv[m, 1, 3], inv[m, 2, 3], o, d)
+    and so take small arrays rather than tuples."""
     if kind == SPHERE_QUADRATIC:
         return hit_distance_quadratic(o, d, _row(data[SPHERE_CENTERS], k), data[SPHERE_RADII][k], t_min)
     if kind == SPHERE_GEOMETRIC:
@@ -82,17 +66,9 @@ def hit_one(kind, k, g, o, d, t_min, data, scratch):
                                       _row(data[TRIANGLE_V2], k), t_min)
     if kind == PLANE:
         return hit_distance_plane(o, d, _row(data[PLANE_NORMALS], k), data[PLANE_OFFSETS][k], t_min)
-    if kind == CONE:  # as ConeGroup.hit_distance: the side, then the end discs of a closed one
-        cone = (_row(data[CONE_BASES], k), _row(data[CONE_AXES], k), data[CONE_HEIGHTS][k], data[CONE_BASE_RADII][k],
-                data[CONE_SLOPES][k])
-        t = hit_distance_cone(o, d, *cone, t_min)
-        if data[CONE_CLOSED][k]:
-            t = np.minimum(t, hit_distance_caps(o, d, *cone, t_min, True))
-        return t
-    if kind == DISK:  # the unit disk and square of their own space: no arrays of their own
-        return hit_distance_disk(o, d, t_min)
-    if kind == RECTANGLE:
-        return hit_distance_rectangle(o, d, t_min)
+    if kind == CONE:
+        return hit_distance_cone(o, d, _row(data[CONE_BASES], k), _row(data[CONE_AXES], k), data[CONE_HEIGHTS][k],
+                                 data[CONE_BASE_RADII][k], data[CONE_SLOPES][k], t_min)
     if kind == BOX:
         oa, da = scratch[0], scratch[1]
         oa[0], oa[1], oa[2] = o
@@ -135,7 +111,7 @@ def _test_list(row, gids, start, stop, o, d, t_min, any_hit, best_t, best_g, kin
     (a feeler found a blocker)."""
     for j in range(start, stop):
         g = gids[j]
-        t = hit_one(kind[g], local[g], g, o, d, t_min, data, scratch)
+        t = hit_one(kind[g], local[g], o, d, t_min, data, scratch)
         counts[row, kind[g]] += 1
         if _better(t, g, best_t, best_g, any_hit):
             best_t, best_g = t, g
@@ -228,7 +204,7 @@ def walk_bundle(origins, directions, t_min, bounds, any_hit, tree, stack_size, u
                 out_t, out_g, counts, ray_tests):
     """Walk every ray of a bundle (in parallel, RAYS_PER_TASK rays per task; without Python's lock,
     so that bundles in several threads walk side by side).
-    ``counts`` (tasks, COLUMNS + 2): tests by kind, nodes and box tests of each
+    ``counts`` (tasks, KINDS + 2): tests by kind, nodes and box tests of each
     task; ``ray_tests`` (N,): the primitive tests of each ray."""
     n = origins.shape[0]
     tasks = (n + RAYS_PER_TASK - 1) // RAYS_PER_TASK
@@ -241,11 +217,11 @@ def walk_bundle(origins, directions, t_min, bounds, any_hit, tree, stack_size, u
             o = (origins[i, 0], origins[i, 1], origins[i, 2])
             d = (directions[i, 0], directions[i, 1], directions[i, 2])
             before = 0
-            for k in range(COLUMNS):
+            for k in range(KINDS):
                 before += counts[task, k]
             t, g = _walk(task, o, d, t_min, bounds[i], any_hit, node_lo, node_hi, node_first, node_count, order,
                          unbounded, kind, local, data, stack_node, stack_t, scratch, counts)
             out_t[i], out_g[i] = t, g
-            for k in range(COLUMNS):
+            for k in range(KINDS):
                 before -= counts[task, k]
             ray_tests[i] = -before
