@@ -20,6 +20,7 @@ commit, with this file copied in; ``NPY_DISABLE_CPU_FEATURES="AVX512_ICL X86_V4"
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -75,8 +76,9 @@ def golden_table() -> dict | None:
     return None if name is None else tables()[name]
 
 
+@functools.cache
 def tables() -> dict[str, dict]:
-    """Every table, by file name."""
+    """Every table, by file name (read once)."""
     return {name: json.loads((Path(__file__).parent / name).read_text()) for name in TABLES.values()}
 
 

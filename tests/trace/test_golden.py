@@ -14,12 +14,13 @@ FILES = golden.table_scenes()
 
 
 def test_every_table_holds_the_same_renders():
-    tables = list(golden.tables().values())
-    assert all(t.keys() == tables[0].keys() for t in tables)
-    # the maths differ in a few renders only: the same rays and counts everywhere
-    for key in tables[0]:
-        assert all({k: v for k, v in t[key].items() if k not in ("sha256", "mean")}
-                   == {k: v for k, v in tables[0][key].items() if k not in ("sha256", "mean")} for t in tables), key
+    first, *others = golden.tables().values()
+    # the maths differ in a few renders' bits only: the same renders, rays and counts everywhere
+    counts = lambda entry: {k: v for k, v in entry.items() if k not in ("sha256", "mean")}  # noqa: E731
+    for table in others:
+        assert table.keys() == first.keys()
+        for key in first:
+            assert counts(table[key]) == counts(first[key]), key
 
 
 @pytest.mark.parametrize("name", FILES)
